@@ -1,0 +1,103 @@
+//! Forward and inverse dynamics of eq. (1b), the configuration rate of eqs. (1a)/(2) and the
+//! kinetic energy. Forward dynamics factors `M` by an in-place Cholesky decomposition into
+//! preallocated storage (no allocation) and solves `M zeta_dot = tau - n`.
+use crate::algorithms::{crba, forward_kinematics, rnea, Terms};
+use crate::data::Data;
+use crate::error::{Error, Result};
+use crate::model::Model;
+use crate::spatial::quat_to_rot;
+use nalgebra::{DMatrix, DVector};
+
+/// Lower Cholesky factor of `data.M` into `data.L`. Fails if `M` is not positive definite.
+pub fn factor_mass_matrix(data: &mut Data) -> Result<()> {
+    cholesky_in_place(&data.M, &mut data.L)
+}
+
+pub(crate) fn cholesky_in_place(A: &DMatrix<f64>, L: &mut DMatrix<f64>) -> Result<()> {
+    let n = A.nrows();
+    for j in 0..n {
+        let mut d = A[(j, j)];
+        for k in 0..j {
+            d -= L[(j, k)] * L[(j, k)];
+        }
+        if !(d > 0.0) {
+            return Err(Error::Numerical(format!("mass matrix is not positive definite (pivot {j} = {d:e})")));
+        }
+        let d = d.sqrt();
+        L[(j, j)] = d;
+        for i in (j + 1)..n {
+            let mut s = A[(i, j)];
+            for k in 0..j {
+                s -= L[(i, k)] * L[(j, k)];
+            }
+            L[(i, j)] = s / d;
+        }
+        for i in 0..j {
+            L[(i, j)] = 0.0;
+        }
+    }
+    Ok(())
+}
+
+/// Solves `L L^T x = b` in place.
+pub fn solve_mass_matrix(L: &DMatrix<f64>, x: &mut [f64]) {
+    let n = L.nrows();
+    for i in 0..n {
+        let mut s = x[i];
+        for k in 0..i {
+            s -= L[(i, k)] * x[k];
+        }
+        x[i] = s / L[(i, i)];
+    }
+    for i in (0..n).rev() {
+        let mut s = x[i];
+        for k in (i + 1)..n {
+            s -= L[(k, i)] * x[k];
+        }
+        x[i] = s / L[(i, i)];
+    }
+}
+
+/// `zeta_dot = M^-1 (tau - n)` into `out`.
+pub fn forward_dynamics(model: &Model, data: &mut Data, xi: &[f64], zeta: &[f64], tau: &[f64], out: &mut [f64]) -> Result<()> {
+    forward_kinematics(model, data, xi);
+    crba(model, data);
+    factor_mass_matrix(data)?;
+    let mut n = std::mem::replace(&mut data.n, DVector::zeros(0));
+    rnea(model, data, zeta, None, Terms::ALL, n.as_mut_slice());
+    for i in 0..model.nv {
+        out[i] = tau[i] - n[i];
+    }
+    data.n = n;
+    solve_mass_matrix(&data.L, out);
+    Ok(())
+}
+
+/// `tau = M zeta_dot + n` into `out`.
+pub fn inverse_dynamics(model: &Model, data: &mut Data, xi: &[f64], zeta: &[f64], zeta_dot: &[f64], out: &mut [f64]) {
+    forward_kinematics(model, data, xi);
+    rnea(model, data, zeta, Some(zeta_dot), Terms::ALL, out);
+}
+
+/// `xi_dot = J_xi(q) zeta` (eqs. 1a, 2): `[R_IB v; T_q(q) w; theta_dot]`.
+pub fn configuration_rate(model: &Model, xi: &[f64], zeta: &[f64], out: &mut [f64]) {
+    let q = &xi[3..7];
+    let R = quat_to_rot(q);
+    let v = R * nalgebra::Vector3::new(zeta[0], zeta[1], zeta[2]);
+    out[0..3].copy_from_slice(v.as_slice());
+    let (eta, e1, e2, e3) = (q[0], q[1], q[2], q[3]);
+    let (w1, w2, w3) = (zeta[3], zeta[4], zeta[5]);
+    // T_q = 1/2 [-e^T; eta I + S(e)]
+    out[3] = 0.5 * (-e1 * w1 - e2 * w2 - e3 * w3);
+    out[4] = 0.5 * (eta * w1 - e3 * w2 + e2 * w3);
+    out[5] = 0.5 * (e3 * w1 + eta * w2 - e1 * w3);
+    out[6] = 0.5 * (-e2 * w1 + e1 * w2 + eta * w3);
+    out[7..7 + model.n_joints].copy_from_slice(&zeta[6..6 + model.n_joints]);
+}
+
+/// `1/2 zeta^T M zeta`, summed link by link as `1/2 V_i^T M_i V_i`.
+pub fn kinetic_energy(model: &Model, data: &mut Data, xi: &[f64], zeta: &[f64]) -> f64 {
+    forward_kinematics(model, data, xi);
+    crate::algorithms::forward_velocity(model, data, zeta);
+    (0..model.n_links()).map(|i| 0.5 * data.V[i].dot(&(model.links[i].inertia * data.V[i]))).sum()
+}

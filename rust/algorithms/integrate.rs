@@ -1,0 +1,133 @@
+//! One integration step of `(xi, zeta)` under a constant `tau` (design.md, "Integration").
+//! `Euler` is the seed's ODE1. The quaternion is renormalised after every step.
+use crate::algorithms::{configuration_rate, forward_dynamics};
+use crate::data::Data;
+use crate::error::{Error, Result};
+use crate::model::Model;
+use crate::spatial::{quat_mul, quat_to_rot, V3};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Integrator {
+    /// Explicit Euler on `(xi, zeta)` (the paper's ODE1).
+    Euler,
+    /// Explicit Euler with the exponential-map update of the base pose.
+    EulerExp,
+    /// Classic fourth-order Runge–Kutta.
+    Rk4,
+}
+
+impl std::str::FromStr for Integrator {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "euler" => Ok(Integrator::Euler),
+            "euler_exp" => Ok(Integrator::EulerExp),
+            "rk4" => Ok(Integrator::Rk4),
+            other => Err(Error::Input(format!("integrator: unknown '{other}' (expected 'euler', 'euler_exp' or 'rk4')"))),
+        }
+    }
+}
+
+fn normalize_quat(xi: &mut [f64]) {
+    let n = (xi[3] * xi[3] + xi[4] * xi[4] + xi[5] * xi[5] + xi[6] * xi[6]).sqrt();
+    for k in 3..7 {
+        xi[k] /= n;
+    }
+}
+
+/// Advances `xi`, `zeta` in place by `dt`.
+pub fn step(model: &Model, data: &mut Data, xi: &mut [f64], zeta: &mut [f64], tau: &[f64], dt: f64, method: Integrator) -> Result<()> {
+    let (nq, nv) = (model.nq, model.nv);
+    let mut s = std::mem::take(&mut data.integ);
+    let r = step_with(model, data, xi, zeta, tau, dt, method, &mut s, nq, nv);
+    data.integ = s;
+    r
+}
+
+#[allow(clippy::too_many_arguments)]
+fn step_with(
+    model: &Model,
+    data: &mut Data,
+    xi: &mut [f64],
+    zeta: &mut [f64],
+    tau: &[f64],
+    dt: f64,
+    method: Integrator,
+    s: &mut [f64],
+    nq: usize,
+    nv: usize,
+) -> Result<()> {
+    match method {
+        Integrator::Euler | Integrator::EulerExp => {
+            let (xd, rest) = s.split_at_mut(nq);
+            let zd = &mut rest[..nv];
+            forward_dynamics(model, data, xi, zeta, tau, zd)?;
+            if method == Integrator::Euler {
+                configuration_rate(model, xi, zeta, xd);
+                for k in 0..nq {
+                    xi[k] += dt * xd[k];
+                }
+            } else {
+                // p += dt R_IB v ; q <- q ⊗ exp(dt w / 2) ; theta += dt theta_dot.
+                let R = quat_to_rot(&xi[3..7]);
+                let v = R * V3::new(zeta[0], zeta[1], zeta[2]);
+                for k in 0..3 {
+                    xi[k] += dt * v[k];
+                }
+                let w = V3::new(zeta[3], zeta[4], zeta[5]);
+                let th = w.norm() * dt;
+                let dq = if th > 1e-12 {
+                    let a = w / w.norm() * (0.5 * th).sin();
+                    [(0.5 * th).cos(), a[0], a[1], a[2]]
+                } else {
+                    [1.0, 0.5 * dt * w[0], 0.5 * dt * w[1], 0.5 * dt * w[2]]
+                };
+                let q = quat_mul(&[xi[3], xi[4], xi[5], xi[6]], &dq);
+                xi[3..7].copy_from_slice(&q);
+                for k in 0..model.n_joints {
+                    xi[7 + k] += dt * zeta[6 + k];
+                }
+            }
+            for k in 0..nv {
+                zeta[k] += dt * zd[k];
+            }
+        }
+        Integrator::Rk4 => {
+            // Layout: 4 stages of (xi_dot, zeta_dot), then a trial (xi, zeta).
+            let w = nq + nv;
+            let (stages, trial) = s.split_at_mut(4 * w);
+            let (txi, tz) = trial.split_at_mut(nq);
+            let tz = &mut tz[..nv];
+            let c = [0.0, 0.5, 0.5, 1.0];
+            for st in 0..4 {
+                if st == 0 {
+                    txi.copy_from_slice(xi);
+                    tz.copy_from_slice(zeta);
+                } else {
+                    let (prev, _) = stages.split_at(st * w);
+                    let prev = &prev[(st - 1) * w..];
+                    for k in 0..nq {
+                        txi[k] = xi[k] + c[st] * dt * prev[k];
+                    }
+                    for k in 0..nv {
+                        tz[k] = zeta[k] + c[st] * dt * prev[nq + k];
+                    }
+                }
+                let stage = &mut stages[st * w..(st + 1) * w];
+                let (sx, sz) = stage.split_at_mut(nq);
+                configuration_rate(model, txi, tz, sx);
+                forward_dynamics(model, data, txi, tz, tau, sz)?;
+            }
+            for k in 0..w {
+                let inc = dt / 6.0 * (stages[k] + 2.0 * stages[w + k] + 2.0 * stages[2 * w + k] + stages[3 * w + k]);
+                if k < nq {
+                    xi[k] += inc;
+                } else {
+                    zeta[k - nq] += inc;
+                }
+            }
+        }
+    }
+    normalize_quat(xi);
+    Ok(())
+}

@@ -1,0 +1,33 @@
+//! Forward kinematics: link poses from `xi`, link body velocities from `zeta`.
+use crate::data::Data;
+use crate::model::Model;
+use crate::spatial::{axis_angle, quat_to_rot, Xform, V3, V6};
+
+/// Fills `X_P` and `X_I`. Cost: one Rodrigues rotation and one compose per joint.
+pub fn forward_kinematics(model: &Model, data: &mut Data, xi: &[f64]) {
+    let base = Xform::new(quat_to_rot(&xi[3..7]), V3::new(xi[0], xi[1], xi[2]));
+    data.X_P[0] = base;
+    data.X_I[0] = base;
+    for i in 1..model.n_links() {
+        let link = &model.links[i];
+        let theta = xi[7 + i - 1];
+        // Link frame = joint frame rotated by theta about the axis (api.md).
+        let X = Xform::new(link.X_PJ.R * axis_angle(&link.axis, theta), link.X_PJ.p);
+        data.X_P[i] = X;
+        data.X_I[i] = data.X_I[link.parent].compose(&X);
+    }
+}
+
+/// Fills `V` (needs `X_P`): `V_i = X_i V_parent + S_i theta_dot_i`, `S_i = [0; axis]`.
+pub fn forward_velocity(model: &Model, data: &mut Data, zeta: &[f64]) {
+    data.V[0] = V6::from_column_slice(&zeta[0..6]);
+    for i in 1..model.n_links() {
+        let link = &model.links[i];
+        let qd = zeta[Model::dof(i)];
+        let mut V = data.X_P[i].motion_to_child(&data.V[link.parent]);
+        V[3] += link.axis[0] * qd;
+        V[4] += link.axis[1] * qd;
+        V[5] += link.axis[2] * qd;
+        data.V[i] = V;
+    }
+}

@@ -1,0 +1,15 @@
+//! One algorithm per file. Each expects the slices `xi` (nq) and `zeta` (nv) of api.md; the
+//! Python layer checks their lengths and finiteness before calling in.
+pub mod crba;
+pub mod dynamics;
+pub mod integrate;
+pub mod jacobian;
+pub mod kinematics;
+pub mod rnea;
+
+pub use crba::crba;
+pub use dynamics::{configuration_rate, factor_mass_matrix, forward_dynamics, inverse_dynamics, kinetic_energy, solve_mass_matrix};
+pub use integrate::{step, Integrator};
+pub use jacobian::{frame_bias_acceleration, frame_jacobian, frame_pose, thruster_matrix};
+pub use kinematics::{forward_kinematics, forward_velocity};
+pub use rnea::{rnea, Terms};

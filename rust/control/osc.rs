@@ -1,0 +1,230 @@
+//! Task-priority operational space control on an estimated model (seed eqs. 9–18).
+//!
+//! For tasks `i = 1..r` with Jacobians `J_i` and bias accelerations `J_dot_i zeta`:
+//! - `Phi_i = J_i M^-1 N_i J_i^T`; its eigenvalues at or below the task's threshold are
+//!   dropped (Remark 1); `m_i` is the number kept, `Lambda_i = U_k diag(1/s_k) U_k^T` (eq. 11);
+//! - `N_1 = I`, `N_{i+1} = N_i - N_i J_i^T Lambda_i J_i M^-1 N_i` (eqs. 9–10);
+//! - `tau_i = J_i^T Lambda_i (a_i - J_dot_i zeta - J_i M^-1 sum_{j<i} N_j tau_j)` (eq. 17);
+//! - `tau = sum_i N_i tau_i + n` (eq. 18).
+//!
+//! `P_i = M^-1 N_i` is symmetric and obeys `P_{i+1} = P_i - (P_i J_i^T) Lambda_i (P_i J_i^T)^T`,
+//! so `M^-1` is formed once and every later product is with `P_i`. All storage is in
+//! `ControllerData`, sized once.
+use super::eigen::jacobi_eigen;
+use super::task::TaskKind;
+use crate::algorithms::{crba, factor_mass_matrix, forward_kinematics, forward_velocity, rnea, solve_mass_matrix, Terms};
+use crate::data::Data;
+use crate::error::{Error, Result};
+use crate::model::Model;
+use nalgebra::{DMatrix, DVector};
+
+#[derive(Clone, Debug)]
+pub struct Controller {
+    pub tasks: Vec<TaskKind>,
+    pub dims: Vec<usize>,
+    /// Per task: eigenvalues of `Phi_i` at or below this are treated as uncontrollable.
+    pub thresholds: Vec<f64>,
+}
+
+/// Scratch and results of one `compute`. Shapes: `nv` generalized, `d_i` task i's dimension.
+#[derive(Clone, Debug)]
+pub struct ControllerData {
+    /// `J_i`, d_i x nv, and `J_i^T`.
+    pub J: Vec<DMatrix<f64>>,
+    pub Jt: Vec<DMatrix<f64>>,
+    /// `J_dot_i zeta`, d_i.
+    pub Jdz: Vec<DVector<f64>>,
+    /// `N_i`, nv x nv (eq. 9).
+    pub N: Vec<DMatrix<f64>>,
+    /// `Lambda_i`, d_i x d_i (eq. 11, thresholded).
+    pub Lambda: Vec<DMatrix<f64>>,
+    /// Eigenvectors (columns) and eigenvalues of `Phi_i`, sorted by decreasing eigenvalue;
+    /// the first `rank[i]` columns are the controllable basis.
+    pub U: Vec<DMatrix<f64>>,
+    pub eigenvalues: Vec<DVector<f64>>,
+    pub rank: Vec<usize>,
+    /// `tau_i`, nv (eq. 17), and `tau` (eq. 18).
+    pub tau_i: Vec<DVector<f64>>,
+    pub tau: DVector<f64>,
+    /// `n` of the estimate (eq. 6).
+    pub n: DVector<f64>,
+    /// `M^-1` of the estimate.
+    pub Minv: DMatrix<f64>,
+    // scratch
+    P: DMatrix<f64>,
+    PJt: Vec<DMatrix<f64>>,
+    JP: Vec<DMatrix<f64>>,
+    NJt: Vec<DMatrix<f64>>,
+    tmp_nd: Vec<DMatrix<f64>>,
+    phi: Vec<DMatrix<f64>>,
+    vraw: Vec<DMatrix<f64>>,
+    wraw: Vec<DVector<f64>>,
+    order: Vec<Vec<usize>>,
+    b: Vec<DVector<f64>>,
+    lb: Vec<DVector<f64>>,
+    s: DVector<f64>,
+    Ms: DVector<f64>,
+    J6: DMatrix<f64>,
+}
+
+impl Controller {
+    pub fn new(model: &Model, tasks: Vec<TaskKind>, thresholds: Vec<f64>) -> Result<Controller> {
+        if tasks.is_empty() {
+            return Err(Error::Input("tasks: at least one task is required".into()));
+        }
+        if thresholds.len() != tasks.len() {
+            return Err(Error::Input(format!("rank_threshold: expected {} values, got {}", tasks.len(), thresholds.len())));
+        }
+        for (i, t) in thresholds.iter().enumerate() {
+            if !(t.is_finite() && *t >= 0.0) {
+                return Err(Error::Input(format!("rank_threshold[{i}]: must be finite and nonnegative, got {t}")));
+            }
+        }
+        let dims: Vec<usize> = tasks.iter().map(|t| t.dim(model)).collect();
+        for (i, d) in dims.iter().enumerate() {
+            if *d == 0 {
+                return Err(Error::Input(format!("tasks[{i}]: dimension must be positive")));
+            }
+        }
+        Ok(Controller { tasks, dims, thresholds })
+    }
+
+    pub fn data(&self, model: &Model) -> ControllerData {
+        let nv = model.nv;
+        let per = |f: &dyn Fn(usize) -> DMatrix<f64>| self.dims.iter().map(|&d| f(d)).collect::<Vec<_>>();
+        let perv = |f: &dyn Fn(usize) -> DVector<f64>| self.dims.iter().map(|&d| f(d)).collect::<Vec<_>>();
+        ControllerData {
+            J: per(&|d| DMatrix::zeros(d, nv)),
+            Jt: per(&|d| DMatrix::zeros(nv, d)),
+            Jdz: perv(&|d| DVector::zeros(d)),
+            N: self.dims.iter().map(|_| DMatrix::identity(nv, nv)).collect(),
+            Lambda: per(&|d| DMatrix::zeros(d, d)),
+            U: per(&|d| DMatrix::zeros(d, d)),
+            eigenvalues: perv(&|d| DVector::zeros(d)),
+            rank: vec![0; self.dims.len()],
+            tau_i: self.dims.iter().map(|_| DVector::zeros(nv)).collect(),
+            tau: DVector::zeros(nv),
+            n: DVector::zeros(nv),
+            Minv: DMatrix::zeros(nv, nv),
+            P: DMatrix::zeros(nv, nv),
+            PJt: per(&|d| DMatrix::zeros(nv, d)),
+            JP: per(&|d| DMatrix::zeros(d, nv)),
+            NJt: per(&|d| DMatrix::zeros(nv, d)),
+            tmp_nd: per(&|d| DMatrix::zeros(nv, d)),
+            phi: per(&|d| DMatrix::zeros(d, d)),
+            vraw: per(&|d| DMatrix::zeros(d, d)),
+            wraw: perv(&|d| DVector::zeros(d)),
+            order: self.dims.iter().map(|&d| Vec::with_capacity(d)).collect(),
+            b: perv(&|d| DVector::zeros(d)),
+            lb: perv(&|d| DVector::zeros(d)),
+            s: DVector::zeros(nv),
+            Ms: DVector::zeros(nv),
+            J6: DMatrix::zeros(6, nv),
+        }
+    }
+
+    /// Kinematics, dynamics of the estimate, and the native tasks' `J_i`, `J_dot_i zeta`.
+    /// External tasks must have `cd.J[i]`, `cd.Jdz[i]` filled by the caller after this.
+    pub fn prepare(&self, model: &Model, data: &mut Data, cd: &mut ControllerData, xi: &[f64], zeta: &[f64]) -> Result<()> {
+        forward_kinematics(model, data, xi);
+        forward_velocity(model, data, zeta);
+        for (i, t) in self.tasks.iter().enumerate() {
+            t.evaluate(model, data, &mut cd.J6, &mut cd.J[i], &mut cd.Jdz[i]);
+        }
+        crba(model, data);
+        factor_mass_matrix(data)?;
+        rnea(model, data, zeta, None, Terms::ALL, cd.n.as_mut_slice());
+        // M^-1, column by column from the Cholesky factor.
+        let nv = model.nv;
+        for c in 0..nv {
+            let mut col = cd.Minv.column_mut(c);
+            col.fill(0.0);
+            col[c] = 1.0;
+            solve_mass_matrix(&data.L, col.as_mut_slice());
+        }
+        Ok(())
+    }
+
+    /// Projectors, task inertias and torques (eqs. 9–18) from the prepared state and the
+    /// desired task accelerations `a[i]` (length d_i each).
+    pub fn solve(&self, cd: &mut ControllerData, a: &[&[f64]]) {
+        let r = self.tasks.len();
+        cd.P.copy_from(&cd.Minv);
+        cd.s.fill(0.0);
+        for i in 0..r {
+            let d = self.dims[i];
+            cd.J[i].transpose_to(&mut cd.Jt[i]);
+            // PJt = P_i J_i^T ; Phi_i = J_i P_i J_i^T.
+            cd.PJt[i].gemm(1.0, &cd.P, &cd.Jt[i], 0.0);
+            cd.phi[i].gemm(1.0, &cd.J[i], &cd.PJt[i], 0.0);
+            {
+                let phi = &mut cd.phi[i];
+                for p in 0..d {
+                    for q in (p + 1)..d {
+                        let m = 0.5 * (phi[(p, q)] + phi[(q, p)]);
+                        phi[(p, q)] = m;
+                        phi[(q, p)] = m;
+                    }
+                }
+            }
+            jacobi_eigen(&mut cd.phi[i], &mut cd.vraw[i], &mut cd.wraw[i]);
+            // Sort by decreasing eigenvalue; fix each eigenvector's sign so that its largest
+            // component is positive (a deterministic, comparable basis).
+            let order = &mut cd.order[i];
+            order.clear();
+            order.extend(0..d);
+            let w = &cd.wraw[i];
+            order.sort_by(|&x, &y| w[y].partial_cmp(&w[x]).unwrap_or(std::cmp::Ordering::Equal));
+            let thr = self.thresholds[i];
+            let mut rank = 0;
+            for (k, &src) in order.iter().enumerate() {
+                cd.eigenvalues[i][k] = w[src];
+                let col = cd.vraw[i].column(src);
+                let imax = col.iamax();
+                let sgn = if col[imax] < 0.0 { -1.0 } else { 1.0 };
+                for row in 0..d {
+                    cd.U[i][(row, k)] = sgn * cd.vraw[i][(row, src)];
+                }
+                if w[src] > thr {
+                    rank += 1;
+                }
+            }
+            cd.rank[i] = rank;
+            let (U, ev, L) = (&cd.U[i], &cd.eigenvalues[i], &mut cd.Lambda[i]);
+            L.fill(0.0);
+            for k in 0..rank {
+                let inv = 1.0 / ev[k];
+                for p in 0..d {
+                    let up = U[(p, k)] * inv;
+                    for q in 0..d {
+                        L[(p, q)] += up * U[(q, k)];
+                    }
+                }
+            }
+            // eq. (17): b = a_i - J_dot_i zeta - J_i M^-1 sum_{j<i} N_j tau_j
+            cd.Ms.gemv(1.0, &cd.Minv, &cd.s, 0.0);
+            for k in 0..d {
+                cd.b[i][k] = a[i][k] - cd.Jdz[i][k];
+            }
+            cd.b[i].gemv(-1.0, &cd.J[i], &cd.Ms, 1.0);
+            cd.lb[i].gemv(1.0, &cd.Lambda[i], &cd.b[i], 0.0);
+            cd.tau_i[i].gemv(1.0, &cd.Jt[i], &cd.lb[i], 0.0);
+            // eq. (18): accumulate N_i tau_i
+            cd.s.gemv(1.0, &cd.N[i], &cd.tau_i[i], 1.0);
+            if i + 1 < r {
+                // eq. (9): N_{i+1} = N_i - (N_i J_i^T) Lambda_i (J_i P_i), J_i P_i = (P_i J_i^T)^T
+                cd.NJt[i].gemm(1.0, &cd.N[i], &cd.Jt[i], 0.0);
+                cd.PJt[i].transpose_to(&mut cd.JP[i]);
+                cd.tmp_nd[i].gemm(1.0, &cd.NJt[i], &cd.Lambda[i], 0.0);
+                let (head, tail) = cd.N.split_at_mut(i + 1);
+                tail[0].copy_from(&head[i]);
+                tail[0].gemm(-1.0, &cd.tmp_nd[i], &cd.JP[i], 1.0);
+                // P_{i+1} = P_i - (P_i J_i^T) Lambda_i (P_i J_i^T)^T
+                cd.tmp_nd[i].gemm(1.0, &cd.PJt[i], &cd.Lambda[i], 0.0);
+                cd.P.gemm(-1.0, &cd.tmp_nd[i], &cd.JP[i], 1.0);
+            }
+        }
+        cd.tau.copy_from(&cd.s);
+        cd.tau += &cd.n;
+    }
+}

@@ -1,0 +1,6 @@
+//! Hydrodynamics and hydrostatics of one link: pure functions of its velocity and pose.
+//! Added mass has no module of its own: it is folded into the link's 6x6 inertia
+//! (`Link::inertia`), and its Coriolis-centripetal forces come out of the same Kirchhoff
+//! term as the rigid body's (eelume.md, "Added mass").
+pub mod damping;
+pub mod restoring;

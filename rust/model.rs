@@ -1,0 +1,251 @@
+//! `Model`: the immutable description of a floating-base tree of links, built from the
+//! api.md schema and validated on the way (errors name the field path).
+use crate::error::{Error, Result};
+use crate::hydro::damping::Damping;
+use crate::spatial::{rigid_inertia, rpy, Xform, M3, M6, V3, V6};
+use crate::spec::ModelSpec;
+use nalgebra::{Matrix6, SymmetricEigen};
+
+/// One link and the revolute joint that carries it (none for the base, link 0).
+#[derive(Clone, Debug)]
+pub struct Link {
+    pub name: String,
+    /// Index of the parent link; `usize::MAX` for the base.
+    pub parent: usize,
+    /// Joint frame in the parent link frame (`X_PJ`).
+    pub X_PJ: Xform,
+    /// Unit joint axis in the joint (= link) frame.
+    pub axis: V3,
+    /// Rigid body plus added mass, about the link origin, link axes (design.md).
+    pub inertia: M6,
+    pub mass: f64,
+    pub com: V3,
+    pub volume: f64,
+    pub cob: V3,
+    /// Restoring wrench per unit gravity in link axes: force `(m - rho V) g_L` and moment
+    /// `(m c - rho V r_b) x g_L` (weight at the CoG, buoyancy at the CoB).
+    pub net_weight: f64,
+    pub net_first_moment: V3,
+    pub damping: Option<Damping>,
+}
+
+/// A named frame rigidly attached to a link. Every link has one (identity placement).
+#[derive(Clone, Debug)]
+pub struct Frame {
+    pub name: String,
+    pub link: usize,
+    pub X_LF: Xform,
+}
+
+#[derive(Clone, Debug)]
+pub struct Thruster {
+    pub link: usize,
+    /// `[d; p x d]`, the unit-thrust wrench at the link origin in link axes.
+    pub wrench: V6,
+}
+
+#[derive(Clone, Debug)]
+pub struct Model {
+    pub spec: ModelSpec,
+    pub links: Vec<Link>,
+    pub frames: Vec<Frame>,
+    pub thrusters: Vec<Thruster>,
+    pub gravity: V3,
+    pub fluid_density: f64,
+    pub n_joints: usize,
+    pub nq: usize,
+    pub nv: usize,
+}
+
+const SYM_TOL: f64 = 1e-9;
+
+fn sym_check<const N: usize>(rows: &[[f64; N]; N], path: &str) -> Result<()> {
+    let scale = rows.iter().flatten().fold(1.0f64, |a, b| a.max(b.abs()));
+    for i in 0..N {
+        for j in 0..i {
+            if (rows[i][j] - rows[j][i]).abs() > SYM_TOL * scale {
+                return Err(Error::model(
+                    path,
+                    format!("not symmetric: [{i}][{j}] = {} but [{j}][{i}] = {}", rows[i][j], rows[j][i]),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+fn unit(a: &[f64; 3], path: &str) -> Result<V3> {
+    let v = V3::new(a[0], a[1], a[2]);
+    let n = v.norm();
+    if (n - 1.0).abs() > 1e-6 {
+        return Err(Error::model(path, format!("must be a unit vector, has norm {n}")));
+    }
+    Ok(v / n)
+}
+
+impl Model {
+    /// Build and validate. Fails with [`Error::Model`] naming the offending field.
+    pub fn new(spec: ModelSpec) -> Result<Model> {
+        if spec.links.is_empty() {
+            return Err(Error::model("links", "at least one link (the floating base) is required"));
+        }
+        if spec.fluid_density < 0.0 {
+            return Err(Error::model("fluid_density", "must be nonnegative"));
+        }
+        let mut names: Vec<&str> = Vec::new();
+        let mut links = Vec::with_capacity(spec.links.len());
+        for (i, l) in spec.links.iter().enumerate() {
+            let p = format!("links[{i}]");
+            if l.name.is_empty() {
+                return Err(Error::model(format!("{p}.name"), "must not be empty"));
+            }
+            if names.contains(&l.name.as_str()) {
+                return Err(Error::model(format!("{p}.name"), format!("duplicate name '{}'", l.name)));
+            }
+            let (parent, X_PJ, axis) = if i == 0 {
+                if l.parent.is_some() {
+                    return Err(Error::model(format!("{p}.parent"), "the first link is the floating base and has no parent"));
+                }
+                if l.joint.is_some() {
+                    return Err(Error::model(format!("{p}.joint"), "the floating base has no joint"));
+                }
+                (usize::MAX, Xform::default(), V3::zeros())
+            } else {
+                let pname = l
+                    .parent
+                    .as_ref()
+                    .ok_or_else(|| Error::model(format!("{p}.parent"), "only the first link may have no parent"))?;
+                let parent = names.iter().position(|n| n == pname).ok_or_else(|| {
+                    if spec.links.iter().any(|o| &o.name == pname) {
+                        Error::model(format!("{p}.parent"), format!("parent '{pname}' must come before its child"))
+                    } else {
+                        Error::model(format!("{p}.parent"), format!("unknown link '{pname}'"))
+                    }
+                })?;
+                let j = l.joint.as_ref().ok_or_else(|| Error::model(format!("{p}.joint"), "missing joint for a non-base link"))?;
+                let axis = unit(&j.axis, &format!("{p}.joint.axis"))?;
+                let X = Xform::new(rpy(j.rpy[0], j.rpy[1], j.rpy[2]), V3::new(j.xyz[0], j.xyz[1], j.xyz[2]));
+                (parent, X, axis)
+            };
+            names.push(&l.name);
+            if !(l.mass > 0.0) {
+                return Err(Error::model(format!("{p}.mass"), format!("must be positive, got {}", l.mass)));
+            }
+            sym_check(&l.inertia, &format!("{p}.inertia"))?;
+            let I_c = M3::from_fn(|r, c| 0.5 * (l.inertia[r][c] + l.inertia[c][r]));
+            let ev = SymmetricEigen::new(I_c).eigenvalues;
+            let (a, b, c) = (ev[0], ev[1], ev[2]);
+            let scale = a.abs().max(b.abs()).max(c.abs()).max(f64::MIN_POSITIVE);
+            if a.min(b).min(c) <= 0.0 {
+                return Err(Error::model(
+                    format!("{p}.inertia"),
+                    format!("not positive definite (principal moments {a:.6e}, {b:.6e}, {c:.6e})"),
+                ));
+            }
+            let tri = 1e-9 * scale;
+            if a + b < c - tri || a + c < b - tri || b + c < a - tri {
+                return Err(Error::model(
+                    format!("{p}.inertia"),
+                    format!("principal moments {a:.6e}, {b:.6e}, {c:.6e} violate the triangle inequality"),
+                ));
+            }
+            let com = V3::new(l.com[0], l.com[1], l.com[2]);
+            let mut inertia = rigid_inertia(l.mass, &com, &I_c);
+            if let Some(am) = &l.added_mass {
+                let ap = format!("{p}.added_mass");
+                sym_check(am, &ap)?;
+                let A: M6 = Matrix6::from_fn(|r, c| 0.5 * (am[r][c] + am[c][r]));
+                let ev = SymmetricEigen::new(A).eigenvalues;
+                let scale = ev.iter().fold(1e-300f64, |m, x| m.max(x.abs()));
+                let min = ev.iter().cloned().fold(f64::INFINITY, f64::min);
+                if min < -1e-9 * scale {
+                    return Err(Error::model(ap, format!("not positive semi-definite (smallest eigenvalue {min:.6e})")));
+                }
+                inertia += A;
+            }
+            if l.volume < 0.0 {
+                return Err(Error::model(format!("{p}.volume"), "must be nonnegative"));
+            }
+            let cob = V3::new(l.cob[0], l.cob[1], l.cob[2]);
+            let rhoV = spec.fluid_density * l.volume;
+            let damping = match &l.damping {
+                None => None,
+                Some(d) => Some(Damping::new(d, spec.fluid_density, &format!("{p}.damping"))?),
+            };
+            links.push(Link {
+                name: l.name.clone(),
+                parent,
+                X_PJ,
+                axis,
+                inertia,
+                mass: l.mass,
+                com,
+                volume: l.volume,
+                cob,
+                net_weight: l.mass - rhoV,
+                net_first_moment: com * l.mass - cob * rhoV,
+                damping,
+            });
+        }
+        let mut frames: Vec<Frame> =
+            links.iter().enumerate().map(|(i, l)| Frame { name: l.name.clone(), link: i, X_LF: Xform::default() }).collect();
+        for (i, f) in spec.frames.iter().enumerate() {
+            let p = format!("frames[{i}]");
+            if f.name.is_empty() {
+                return Err(Error::model(format!("{p}.name"), "must not be empty"));
+            }
+            if frames.iter().any(|o| o.name == f.name) {
+                return Err(Error::model(format!("{p}.name"), format!("duplicate name '{}'", f.name)));
+            }
+            let link = links
+                .iter()
+                .position(|l| l.name == f.link)
+                .ok_or_else(|| Error::model(format!("{p}.link"), format!("unknown link '{}'", f.link)))?;
+            frames.push(Frame {
+                name: f.name.clone(),
+                link,
+                X_LF: Xform::new(rpy(f.rpy[0], f.rpy[1], f.rpy[2]), V3::new(f.xyz[0], f.xyz[1], f.xyz[2])),
+            });
+        }
+        let mut thrusters = Vec::new();
+        for (i, t) in spec.thrusters.iter().enumerate() {
+            let p = format!("thrusters[{i}]");
+            let link = links
+                .iter()
+                .position(|l| l.name == t.link)
+                .ok_or_else(|| Error::model(format!("{p}.link"), format!("unknown link '{}'", t.link)))?;
+            let d = unit(&t.direction, &format!("{p}.direction"))?;
+            let r = V3::new(t.xyz[0], t.xyz[1], t.xyz[2]);
+            thrusters.push(Thruster { link, wrench: crate::spatial::join(&d, &r.cross(&d)) });
+        }
+        let n_joints = links.len() - 1;
+        Ok(Model {
+            gravity: V3::new(spec.gravity[0], spec.gravity[1], spec.gravity[2]),
+            fluid_density: spec.fluid_density,
+            links,
+            frames,
+            thrusters,
+            n_joints,
+            nq: 7 + n_joints,
+            nv: 6 + n_joints,
+            spec,
+        })
+    }
+
+    pub fn n_links(&self) -> usize {
+        self.links.len()
+    }
+
+    pub fn frame_index(&self, name: &str) -> Result<usize> {
+        self.frames
+            .iter()
+            .position(|f| f.name == name)
+            .ok_or_else(|| Error::UnknownName { kind: "frame", name: name.to_string() })
+    }
+
+    /// Velocity index of link `i`'s joint (`i >= 1`).
+    #[inline(always)]
+    pub fn dof(i: usize) -> usize {
+        6 + i - 1
+    }
+}

@@ -1,0 +1,186 @@
+//! `uvms_osc.TaskPriorityController`: the Rust controller (eqs. 9–18) with Python tasks.
+//! Built-in tasks (`native_spec()` not None) are evaluated natively; any other task object
+//! is called back for `jacobian(model, xi)` and `bias_acceleration(model, xi, zeta)`.
+use super::convert::{mat_arg, mat_out, to_pyerr, vec_arg, vec_out};
+use super::model::PyModel;
+use crate::control::{Controller, ControllerData, TaskKind};
+use crate::data::Data;
+use crate::model::Model;
+use nalgebra::DMatrix;
+use numpy::PyArray2;
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList, PyTuple};
+use std::sync::{Arc, Mutex};
+
+pub(crate) struct State {
+    pub data: Data,
+    pub cd: ControllerData,
+}
+
+#[pyclass(name = "TaskPriorityController", module = "uvms_osc._core", frozen)]
+pub struct PyController {
+    pub(crate) model_py: Py<PyModel>,
+    pub(crate) model: Arc<Model>,
+    pub(crate) ctrl: Controller,
+    pub(crate) tasks: Vec<PyObject>,
+    pub(crate) state: Mutex<State>,
+}
+
+/// The native kind of a Python task object, from its `native_spec()`.
+pub(crate) fn task_kind(model: &Model, task: &Bound<'_, PyAny>, i: usize) -> PyResult<TaskKind> {
+    let spec = if task.hasattr("native_spec")? { task.call_method0("native_spec")? } else { task.py().None().into_bound(task.py()) };
+    if spec.is_none() {
+        let dim: usize = task
+            .getattr("dim")
+            .and_then(|d| d.extract())
+            .map_err(|_| PyTypeError::new_err(format!("tasks[{i}]: a task needs an integer `dim`")))?;
+        return Ok(TaskKind::External(dim));
+    }
+    let spec = spec.downcast::<PyTuple>().map_err(|_| PyTypeError::new_err(format!("tasks[{i}]: native_spec() must return a tuple or None")))?;
+    let kind: String = spec.get_item(0)?.extract()?;
+    let frame = |spec: &Bound<'_, PyTuple>| -> PyResult<usize> {
+        let name: String = spec.get_item(1)?.extract()?;
+        model.frame_index(&name).map_err(|_| {
+            pyo3::exceptions::PyKeyError::new_err(format!(
+                "tasks[{i}]: unknown frame '{name}'; the model has {}",
+                model.frames.iter().map(|f| format!("'{}'", f.name)).collect::<Vec<_>>().join(", ")
+            ))
+        })
+    };
+    match kind.as_str() {
+        "frame" => Ok(TaskKind::Frame(frame(spec)?)),
+        "position" => Ok(TaskKind::Position(frame(spec)?)),
+        "joint" => Ok(TaskKind::Joint),
+        other => Err(PyValueError::new_err(format!("tasks[{i}]: unknown native task kind '{other}'"))),
+    }
+}
+
+pub(crate) fn thresholds(py: Python<'_>, rank_threshold: Option<&Bound<'_, PyAny>>, r: usize) -> PyResult<Vec<f64>> {
+    let obj = match rank_threshold {
+        Some(o) if !o.is_none() => o.clone(),
+        _ => py.import("uvms_osc.reference.controller")?.getattr("DEFAULT_RANK_THRESHOLD")?,
+    };
+    if let Ok(x) = obj.extract::<f64>() {
+        return Ok(vec![x; r]);
+    }
+    obj.extract::<Vec<f64>>().map_err(|_| PyTypeError::new_err("rank_threshold: expected a float or a sequence of floats"))
+}
+
+impl PyController {
+    /// Prepare + external tasks + solve; the state lock is held by the caller.
+    pub(crate) fn run(&self, py: Python<'_>, st: &mut State, xi: &[f64], zeta: &[f64], a: &[Vec<f64>]) -> PyResult<()> {
+        let m = &*self.model;
+        let State { data, cd } = st;
+        let ctrl = &self.ctrl;
+        let prep = super::convert::native(py, || ctrl.prepare(m, data, cd, xi, zeta))?;
+        prep.map_err(to_pyerr)?;
+        for (i, k) in ctrl.tasks.iter().enumerate() {
+            if let TaskKind::External(d) = k {
+                let t = self.tasks[i].bind(py);
+                let xi_a = vec_out(py, xi);
+                let z_a = vec_out(py, zeta);
+                let J = t.call_method1("jacobian", (self.model_py.bind(py), &xi_a))?;
+                let (_, _, flat) = mat_arg(&J, &format!("tasks[{i}].jacobian()"), Some(*d), Some(m.nv))?;
+                let jd = t.call_method1("bias_acceleration", (self.model_py.bind(py), &xi_a, &z_a))?;
+                let jd = vec_arg(&jd, &format!("tasks[{i}].bias_acceleration()"), *d)?;
+                for r in 0..*d {
+                    for c in 0..m.nv {
+                        cd.J[i][(r, c)] = flat[r * m.nv + c];
+                    }
+                }
+                cd.Jdz[i].copy_from_slice(jd.as_slice()?);
+            }
+        }
+        let refs: Vec<&[f64]> = a.iter().map(|v| v.as_slice()).collect();
+        super::convert::native(py, || ctrl.solve(cd, &refs))?;
+        Ok(())
+    }
+}
+
+#[pymethods]
+impl PyController {
+    /// `TaskPriorityController(model_estimate, tasks, rank_threshold=None)`: eqs. (9)–(18) on
+    /// the estimated model. `rank_threshold` (float or one per task) bounds the eigenvalues of
+    /// `J_i M^-1 N_i J_i^T` that count as controllable; None takes
+    /// `uvms_osc.reference.controller.DEFAULT_RANK_THRESHOLD`.
+    #[new]
+    #[pyo3(signature = (model_estimate, tasks, rank_threshold = None))]
+    fn new(py: Python<'_>, model_estimate: Bound<'_, PyModel>, tasks: &Bound<'_, PyAny>, rank_threshold: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        let model = model_estimate.get().model.clone();
+        let mut objs = Vec::new();
+        let mut kinds = Vec::new();
+        for (i, t) in tasks.try_iter()?.enumerate() {
+            let t = t?;
+            if t.hasattr("bind")? {
+                t.call_method1("bind", (&model_estimate,))?;
+            }
+            kinds.push(task_kind(&model, &t, i)?);
+            objs.push(t.unbind());
+        }
+        let th = thresholds(py, rank_threshold, kinds.len())?;
+        let ctrl = Controller::new(&model, kinds, th).map_err(to_pyerr)?;
+        let cd = ctrl.data(&model);
+        let data = Data::new(&model);
+        Ok(PyController { model_py: model_estimate.unbind(), model, ctrl, tasks: objs, state: Mutex::new(State { data, cd }) })
+    }
+
+    #[getter]
+    fn tasks<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        PyList::new(py, self.tasks.iter().map(|t| t.bind(py)))
+    }
+    #[getter]
+    fn model_estimate(&self, py: Python<'_>) -> Py<PyModel> {
+        self.model_py.clone_ref(py)
+    }
+    #[getter]
+    fn rank_thresholds(&self) -> Vec<f64> {
+        self.ctrl.thresholds.clone()
+    }
+    #[getter]
+    fn dims(&self) -> Vec<usize> {
+        self.ctrl.dims.clone()
+    }
+
+    /// Evaluate eqs. (9)–(18) at `(xi, zeta)` for the desired task accelerations (one array
+    /// per task). Returns a `uvms_osc.control.output.ControlOutput`.
+    fn compute<'py>(&self, py: Python<'py>, xi: &Bound<'py, PyAny>, zeta: &Bound<'py, PyAny>, accelerations: &Bound<'py, PyAny>) -> PyResult<PyObject> {
+        let m = &*self.model;
+        let (xi, zeta) = (vec_arg(xi, "xi", m.nq)?, vec_arg(zeta, "zeta", m.nv)?);
+        let (xi, zeta) = (xi.as_slice()?, zeta.as_slice()?);
+        let r = self.ctrl.tasks.len();
+        let items: Vec<Bound<'py, PyAny>> = accelerations.try_iter()?.collect::<PyResult<_>>()?;
+        if items.len() != r {
+            return Err(PyValueError::new_err(format!("accelerations: expected {r} arrays (one per task), got {}", items.len())));
+        }
+        let mut a = Vec::with_capacity(r);
+        for (i, it) in items.iter().enumerate() {
+            a.push(vec_arg(it, &format!("accelerations[{i}]"), self.ctrl.dims[i])?.as_slice()?.to_vec());
+        }
+        let mut st = self.state.lock().unwrap_or_else(|e| e.into_inner());
+        self.run(py, &mut st, xi, zeta, &a)?;
+        output(py, &self.ctrl, &st.cd)
+    }
+
+    fn __repr__(&self) -> String {
+        format!("TaskPriorityController({} tasks, rank_threshold={:?})", self.ctrl.tasks.len(), self.ctrl.thresholds)
+    }
+}
+
+fn basis<'py>(py: Python<'py>, U: &DMatrix<f64>, rank: usize) -> Bound<'py, PyArray2<f64>> {
+    mat_out(py, &U.columns(0, rank).into_owned())
+}
+
+pub(crate) fn output(py: Python<'_>, ctrl: &Controller, cd: &ControllerData) -> PyResult<PyObject> {
+    let r = ctrl.tasks.len();
+    let kw = PyDict::new(py);
+    kw.set_item("tau", vec_out(py, cd.tau.as_slice()))?;
+    kw.set_item("task_torques", PyList::new(py, (0..r).map(|i| vec_out(py, cd.tau_i[i].as_slice())))?)?;
+    kw.set_item("projectors", PyList::new(py, (0..r).map(|i| mat_out(py, &cd.N[i])))?)?;
+    kw.set_item("task_inertias", PyList::new(py, (0..r).map(|i| mat_out(py, &cd.Lambda[i])))?)?;
+    kw.set_item("ranks", PyList::new(py, cd.rank.iter())?)?;
+    kw.set_item("controllable_bases", PyList::new(py, (0..r).map(|i| basis(py, &cd.U[i], cd.rank[i])))?)?;
+    kw.set_item("eigenvalues", PyList::new(py, (0..r).map(|i| vec_out(py, cd.eigenvalues[i].as_slice())))?)?;
+    let cls = py.import("uvms_osc.control.output")?.getattr("ControlOutput")?;
+    Ok(cls.call((), Some(&kw))?.unbind())
+}

@@ -1,0 +1,23 @@
+//! The pyo3 layer only: argument checking, NumPy conversion, error mapping. No algorithm
+//! lives here.
+use pyo3::prelude::*;
+
+mod control;
+pub(crate) mod convert;
+mod model;
+
+pyo3::create_exception!(
+    uvms_osc._core,
+    ModelError,
+    pyo3::exceptions::PyValueError,
+    "A model description that cannot be built; the message names the field path."
+);
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("ModelError", m.py().get_type::<ModelError>())?;
+    m.add_class::<model::PyModel>()?;
+    m.add_class::<control::PyController>()?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,305 @@
+//! `uvms_osc.Model`: the api.md methods over the Rust core.
+use super::convert::{from_value, mat_out, native, to_pyerr, to_value, vec_arg, vec_out};
+use crate::algorithms as alg;
+use crate::algorithms::{Integrator, Terms};
+use crate::data::Data;
+use crate::model::Model;
+use crate::spec::ModelSpec;
+use nalgebra::DMatrix;
+use numpy::{PyArray1, PyArray2};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use std::sync::{Arc, Mutex};
+
+/// A floating-base tree of links with hydrodynamics (seed eq. 1). Immutable once built;
+/// its scratch space is private and reused by every call.
+#[pyclass(name = "Model", module = "uvms_osc._core", frozen)]
+pub struct PyModel {
+    pub(crate) model: Arc<Model>,
+    pub(crate) data: Mutex<Data>,
+}
+
+impl PyModel {
+    pub fn from_model(model: Model) -> Self {
+        let data = Data::new(&model);
+        PyModel { model: Arc::new(model), data: Mutex::new(data) }
+    }
+    fn data(&self) -> std::sync::MutexGuard<'_, Data> {
+        // A poisoned lock only means an earlier call panicked; the scratch is overwritten anyway.
+        self.data.lock().unwrap_or_else(|e| e.into_inner())
+    }
+    fn frame(&self, frame: &Bound<'_, PyAny>) -> PyResult<usize> {
+        let name: String = frame
+            .extract()
+            .map_err(|_| pyo3::exceptions::PyTypeError::new_err(format!("frame: expected a str, got {}", frame.get_type())))?;
+        self.model.frame_index(&name).map_err(|_| {
+            pyo3::exceptions::PyKeyError::new_err(format!(
+                "frame: unknown frame '{name}'; the model has {}",
+                self.model.frames.iter().map(|f| format!("'{}'", f.name)).collect::<Vec<_>>().join(", ")
+            ))
+        })
+    }
+}
+
+#[pymethods]
+impl PyModel {
+    /// Build from the api.md schema dict. Raises ModelError naming the field path.
+    #[staticmethod]
+    fn from_dict(d: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let v = to_value(d, "")?;
+        let spec = ModelSpec::from_value(&v).map_err(to_pyerr)?;
+        Ok(PyModel::from_model(Model::new(spec).map_err(to_pyerr)?))
+    }
+
+    /// Build from a TOML file with the structure of the schema dict.
+    #[staticmethod]
+    fn from_toml(path: std::path::PathBuf) -> PyResult<Self> {
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| pyo3::exceptions::PyOSError::new_err(format!("{}: {e}", path.display())))?;
+        let spec = ModelSpec::from_toml_str(&text).map_err(to_pyerr)?;
+        Ok(PyModel::from_model(Model::new(spec).map_err(to_pyerr)?))
+    }
+
+    /// The schema dict; `Model.from_dict(m.to_dict())` rebuilds the same model.
+    fn to_dict(&self, py: Python<'_>) -> PyResult<PyObject> {
+        from_value(py, &self.model.spec.to_value())
+    }
+
+    #[getter]
+    fn n_joints(&self) -> usize {
+        self.model.n_joints
+    }
+    #[getter]
+    fn nq(&self) -> usize {
+        self.model.nq
+    }
+    #[getter]
+    fn nv(&self) -> usize {
+        self.model.nv
+    }
+    #[getter]
+    fn n_links(&self) -> usize {
+        self.model.n_links()
+    }
+    #[getter]
+    fn link_names(&self) -> Vec<String> {
+        self.model.links.iter().map(|l| l.name.clone()).collect()
+    }
+    #[getter]
+    fn frame_names(&self) -> Vec<String> {
+        self.model.frames.iter().map(|f| f.name.clone()).collect()
+    }
+    #[getter]
+    fn n_thrusters(&self) -> usize {
+        self.model.thrusters.len()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Model(links={}, n_joints={}, nv={}, frames={}, thrusters={})",
+            self.model.n_links(),
+            self.model.n_joints,
+            self.model.nv,
+            self.model.frames.len(),
+            self.model.thrusters.len()
+        )
+    }
+
+    /// `M(theta)`, rigid body plus added mass, (nv, nv).
+    fn mass_matrix<'py>(&self, py: Python<'py>, xi: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let xi = vec_arg(xi, "xi", self.model.nq)?;
+        let xi = xi.as_slice()?;
+        let m = &*self.model;
+        let M = native(py, || {
+            let mut d = self.data();
+            alg::forward_kinematics(m, &mut d, xi);
+            alg::crba(m, &mut d);
+            d.M.clone()
+        })?;
+        Ok(mat_out(py, &M))
+    }
+
+    /// `C(theta, zeta) zeta`, rigid body plus added mass, (nv,).
+    fn coriolis_forces<'py>(&self, py: Python<'py>, xi: &Bound<'py, PyAny>, zeta: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        self.bias_terms(py, xi, zeta, Terms::CORIOLIS)
+    }
+    /// `D(theta, zeta) zeta`, (nv,).
+    fn damping_forces<'py>(&self, py: Python<'py>, xi: &Bound<'py, PyAny>, zeta: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        self.bias_terms(py, xi, zeta, Terms::DAMPING)
+    }
+    /// `g(xi)`, (nv,).
+    fn restoring_forces<'py>(&self, py: Python<'py>, xi: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let zeta = PyArray1::<f64>::zeros(py, self.model.nv, false);
+        self.bias_terms(py, xi, zeta.as_any(), Terms::RESTORING)
+    }
+    /// `n = C zeta + D zeta + g` (eq. 6), (nv,).
+    fn bias_forces<'py>(&self, py: Python<'py>, xi: &Bound<'py, PyAny>, zeta: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        self.bias_terms(py, xi, zeta, Terms::ALL)
+    }
+
+    /// `zeta_dot = M^-1 (tau - n)`, (nv,).
+    fn forward_dynamics<'py>(
+        &self,
+        py: Python<'py>,
+        xi: &Bound<'py, PyAny>,
+        zeta: &Bound<'py, PyAny>,
+        tau: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let m = &*self.model;
+        let (xi, zeta, tau) = (vec_arg(xi, "xi", m.nq)?, vec_arg(zeta, "zeta", m.nv)?, vec_arg(tau, "tau", m.nv)?);
+        let (xi, zeta, tau) = (xi.as_slice()?, zeta.as_slice()?, tau.as_slice()?);
+        let out = native(py, || {
+            let mut out = vec![0.0; m.nv];
+            alg::forward_dynamics(m, &mut self.data(), xi, zeta, tau, &mut out).map(|_| out)
+        })?
+        .map_err(to_pyerr)?;
+        Ok(vec_out(py, &out))
+    }
+
+    /// `tau = M zeta_dot + n`, (nv,).
+    fn inverse_dynamics<'py>(
+        &self,
+        py: Python<'py>,
+        xi: &Bound<'py, PyAny>,
+        zeta: &Bound<'py, PyAny>,
+        zeta_dot: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let m = &*self.model;
+        let (xi, zeta, zd) = (vec_arg(xi, "xi", m.nq)?, vec_arg(zeta, "zeta", m.nv)?, vec_arg(zeta_dot, "zeta_dot", m.nv)?);
+        let (xi, zeta, zd) = (xi.as_slice()?, zeta.as_slice()?, zd.as_slice()?);
+        let out = native(py, || {
+            let mut out = vec![0.0; m.nv];
+            alg::inverse_dynamics(m, &mut self.data(), xi, zeta, zd, &mut out);
+            out
+        })?;
+        Ok(vec_out(py, &out))
+    }
+
+    /// `xi_dot = J_xi(q) zeta` (eqs. 1a, 2), (nq,).
+    fn configuration_rate<'py>(&self, py: Python<'py>, xi: &Bound<'py, PyAny>, zeta: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let m = &*self.model;
+        let (xi, zeta) = (vec_arg(xi, "xi", m.nq)?, vec_arg(zeta, "zeta", m.nv)?);
+        let mut out = vec![0.0; m.nq];
+        alg::configuration_rate(m, xi.as_slice()?, zeta.as_slice()?, &mut out);
+        Ok(vec_out(py, &out))
+    }
+
+    /// `1/2 zeta^T M zeta`.
+    fn kinetic_energy(&self, py: Python<'_>, xi: &Bound<'_, PyAny>, zeta: &Bound<'_, PyAny>) -> PyResult<f64> {
+        let m = &*self.model;
+        let (xi, zeta) = (vec_arg(xi, "xi", m.nq)?, vec_arg(zeta, "zeta", m.nv)?);
+        let (xi, zeta) = (xi.as_slice()?, zeta.as_slice()?);
+        native(py, || alg::kinetic_energy(m, &mut self.data(), xi, zeta))
+    }
+
+    /// Inertial position (3,) and scalar-first unit quaternion (4,) of `frame`.
+    fn frame_pose<'py>(
+        &self,
+        py: Python<'py>,
+        xi: &Bound<'py, PyAny>,
+        frame: &Bound<'py, PyAny>,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+        let m = &*self.model;
+        let f = self.frame(frame)?;
+        let xi = vec_arg(xi, "xi", m.nq)?;
+        let xi = xi.as_slice()?;
+        let X = native(py, || {
+            let mut d = self.data();
+            alg::forward_kinematics(m, &mut d, xi);
+            alg::frame_pose(m, &d, f)
+        })?;
+        Ok((vec_out(py, X.p.as_slice()), vec_out(py, &crate::spatial::rot_to_quat(&X.R))))
+    }
+
+    /// (6, nv): maps `zeta` to `[p_dot^I; w^I]` of the frame origin.
+    fn frame_jacobian<'py>(&self, py: Python<'py>, xi: &Bound<'py, PyAny>, frame: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let m = &*self.model;
+        let f = self.frame(frame)?;
+        let xi = vec_arg(xi, "xi", m.nq)?;
+        let xi = xi.as_slice()?;
+        let J = native(py, || {
+            let mut d = self.data();
+            alg::forward_kinematics(m, &mut d, xi);
+            let mut J = DMatrix::zeros(6, m.nv);
+            alg::frame_jacobian(m, &d, f, &mut J);
+            J
+        })?;
+        Ok(mat_out(py, &J))
+    }
+
+    /// (6,): `J_dot zeta`, the frame's classical `[p_ddot^I; w_dot^I]` at `zeta_dot = 0`.
+    fn frame_bias_acceleration<'py>(
+        &self,
+        py: Python<'py>,
+        xi: &Bound<'py, PyAny>,
+        zeta: &Bound<'py, PyAny>,
+        frame: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let m = &*self.model;
+        let f = self.frame(frame)?;
+        let (xi, zeta) = (vec_arg(xi, "xi", m.nq)?, vec_arg(zeta, "zeta", m.nv)?);
+        let (xi, zeta) = (xi.as_slice()?, zeta.as_slice()?);
+        let a = native(py, || {
+            let mut d = self.data();
+            alg::forward_kinematics(m, &mut d, xi);
+            alg::forward_velocity(m, &mut d, zeta);
+            alg::frame_bias_acceleration(m, &mut d, f)
+        })?;
+        Ok(vec_out(py, a.as_slice()))
+    }
+
+    /// `B(xi)`, (nv, n_thrusters), with `tau = B u`.
+    fn thruster_matrix<'py>(&self, py: Python<'py>, xi: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let m = &*self.model;
+        let xi = vec_arg(xi, "xi", m.nq)?;
+        let xi = xi.as_slice()?;
+        let B = native(py, || {
+            let mut d = self.data();
+            alg::forward_kinematics(m, &mut d, xi);
+            let mut B = DMatrix::zeros(m.nv, m.thrusters.len());
+            alg::thruster_matrix(m, &d, &mut B);
+            B
+        })?;
+        Ok(mat_out(py, &B))
+    }
+
+    /// One integration step under constant `tau`: returns the new `(xi, zeta)`.
+    /// `integrator` is "euler" (the paper's ODE1), "euler_exp" or "rk4".
+    #[pyo3(signature = (xi, zeta, tau, dt, integrator = "euler"))]
+    fn step<'py>(
+        &self,
+        py: Python<'py>,
+        xi: &Bound<'py, PyAny>,
+        zeta: &Bound<'py, PyAny>,
+        tau: &Bound<'py, PyAny>,
+        dt: f64,
+        integrator: &str,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+        let m = &*self.model;
+        let method: Integrator = integrator.parse().map_err(to_pyerr)?;
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(PyValueError::new_err(format!("dt: must be positive and finite, got {dt}")));
+        }
+        let (xi, zeta, tau) = (vec_arg(xi, "xi", m.nq)?, vec_arg(zeta, "zeta", m.nv)?, vec_arg(tau, "tau", m.nv)?);
+        let (mut x, mut z) = (xi.as_slice()?.to_vec(), zeta.as_slice()?.to_vec());
+        let tau = tau.as_slice()?;
+        native(py, || alg::step(m, &mut self.data(), &mut x, &mut z, tau, dt, method))?.map_err(to_pyerr)?;
+        Ok((vec_out(py, &x), vec_out(py, &z)))
+    }
+}
+
+impl PyModel {
+    fn bias_terms<'py>(&self, py: Python<'py>, xi: &Bound<'py, PyAny>, zeta: &Bound<'py, PyAny>, terms: Terms) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let m = &*self.model;
+        let (xi, zeta) = (vec_arg(xi, "xi", m.nq)?, vec_arg(zeta, "zeta", m.nv)?);
+        let (xi, zeta) = (xi.as_slice()?, zeta.as_slice()?);
+        let out = native(py, || {
+            let mut d = self.data();
+            let mut out = vec![0.0; m.nv];
+            alg::forward_kinematics(m, &mut d, xi);
+            alg::rnea(m, &mut d, zeta, None, terms, &mut out);
+            out
+        })?;
+        Ok(vec_out(py, &out))
+    }
+}
