@@ -11,6 +11,7 @@ pub mod data;
 pub mod error;
 pub mod hydro;
 pub mod model;
+pub mod sim;
 pub mod spatial;
 pub mod spec;
 

@@ -133,6 +133,11 @@ impl PyController {
     fn model_estimate(&self, py: Python<'_>) -> Py<PyModel> {
         self.model_py.clone_ref(py)
     }
+    /// The controller's model (alias of `model_estimate`, as `uvms_osc.simulate` expects).
+    #[getter]
+    fn model(&self, py: Python<'_>) -> Py<PyModel> {
+        self.model_py.clone_ref(py)
+    }
     #[getter]
     fn rank_thresholds(&self) -> Vec<f64> {
         self.ctrl.thresholds.clone()

@@ -5,6 +5,7 @@ use pyo3::prelude::*;
 mod control;
 pub(crate) mod convert;
 mod model;
+mod sim;
 
 pyo3::create_exception!(
     uvms_osc._core,
@@ -18,6 +19,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ModelError", m.py().get_type::<ModelError>())?;
     m.add_class::<model::PyModel>()?;
     m.add_class::<control::PyController>()?;
+    m.add_class::<sim::PySimulator>()?;
+    m.add_function(pyo3::wrap_pyfunction!(sim::run_batch, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -1,0 +1,332 @@
+//! `uvms_osc.Simulator` (the native closed loop) and `simulate_batch` (many loops on rayon
+//! threads, GIL released, deterministic whatever the thread count).
+use super::control::PyController;
+use super::convert::{native, to_pyerr, vec_arg};
+use super::model::PyModel;
+use crate::algorithms::Integrator;
+use crate::sim::{Law, Reference, SimState};
+use numpy::ndarray::{Array1, Array2, Array3};
+use numpy::IntoPyArray;
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+use rayon::prelude::*;
+use std::sync::Mutex;
+
+#[pyclass(name = "Simulator", module = "uvms_osc._core", frozen)]
+pub struct PySimulator {
+    state: Mutex<SimState>,
+    task_names: Vec<String>,
+    metadata: PyObject,
+}
+
+fn gain(obj: &Bound<'_, PyAny>, name: &str, dim: usize, i: usize) -> PyResult<Vec<f64>> {
+    let np = obj.py().import("numpy")?;
+    let a = np.call_method1("asarray", (obj, "float64"))?;
+    let b = np
+        .call_method1("broadcast_to", (&a, (dim,)))
+        .map_err(|_| PyValueError::new_err(format!("task_laws[{i}].{name}: cannot broadcast to ({dim},)")))?;
+    let v = vec_arg(&b, &format!("task_laws[{i}].{name}"), dim)?;
+    Ok(v.as_slice()?.to_vec())
+}
+
+fn law(obj: &Bound<'_, PyAny>, dim: usize, i: usize) -> PyResult<Law> {
+    let py = obj.py();
+    let laws = py.import("uvms_osc.control.laws")?;
+    if obj.is_instance(&laws.getattr("GSTA")?)? {
+        let v0 = obj.getattr("_v0")?;
+        let v0 = if v0.is_none() { vec![0.0; dim] } else { gain(&v0, "v0", dim, i)? };
+        return Ok(Law::gsta(
+            gain(&obj.getattr("A")?, "A", dim, i)?,
+            gain(&obj.getattr("B")?, "B", dim, i)?,
+            gain(&obj.getattr("L")?, "L", dim, i)?,
+            gain(&obj.getattr("Omega")?, "Omega", dim, i)?,
+            obj.getattr("eps")?.extract()?,
+            v0,
+        ));
+    }
+    if obj.is_instance(&laws.getattr("PD")?)? {
+        return Ok(Law::Pd { kp: gain(&obj.getattr("kp")?, "kp", dim, i)?, kd: gain(&obj.getattr("kd")?, "kd", dim, i)? });
+    }
+    Err(PyTypeError::new_err(format!(
+        "task_laws[{i}]: {} has no native mirror (PD and GSTA do); run it with uvms_osc.simulate",
+        obj.get_type()
+    )))
+}
+
+fn reference(obj: &Bound<'_, PyAny>, i: usize) -> PyResult<Reference> {
+    let py = obj.py();
+    let tr = py.import("uvms_osc.trajectories")?;
+    let rows = |name: &str, w: usize| -> PyResult<Vec<Vec<f64>>> {
+        let (_, _, flat) = super::convert::mat_arg(&obj.getattr(name)?, &format!("references[{i}].{name}"), None, Some(w))?;
+        Ok(flat.chunks(w).map(|c| c.to_vec()).collect())
+    };
+    if obj.is_instance(&tr.getattr("MinJerkWaypoints")?)? {
+        let times: Vec<f64> = obj.getattr("times")?.extract()?;
+        let p = rows("positions", 3)?;
+        let q = rows("quaternions", 4)?;
+        let r = if times.len() > 1 { rows("rotation_vectors", 3)? } else { vec![] };
+        return Ok(Reference::MinJerk {
+            times,
+            positions: p.iter().map(|x| [x[0], x[1], x[2]]).collect(),
+            quats: q.iter().map(|x| [x[0], x[1], x[2], x[3]]).collect(),
+            rotvecs: r.iter().map(|x| [x[0], x[1], x[2]]).collect(),
+        });
+    }
+    let v = |name: &str, n: usize| -> PyResult<Vec<f64>> { Ok(vec_arg(&obj.getattr(name)?, &format!("references[{i}].{name}"), n)?.as_slice()?.to_vec()) };
+    if obj.is_instance(&tr.getattr("PoseReference")?)? {
+        let (p, q) = (v("position", 3)?, v("quaternion", 4)?);
+        let (vel, w, acc, wd) = (v("velocity", 3)?, v("angular_velocity", 3)?, v("acceleration", 3)?, v("angular_acceleration", 3)?);
+        return Ok(Reference::Pose {
+            value: [p[0], p[1], p[2], q[0], q[1], q[2], q[3]],
+            twist: [vel[0], vel[1], vel[2], w[0], w[1], w[2]],
+            twist_rate: [acc[0], acc[1], acc[2], wd[0], wd[1], wd[2]],
+        });
+    }
+    if obj.is_instance(&tr.getattr("JointReference")?)? {
+        let n = obj.getattr("theta")?.len()?;
+        return Ok(Reference::Joint { theta: v("theta", n)?, theta_dot: v("theta_dot", n)?, theta_ddot: v("theta_ddot", n)? });
+    }
+    Err(PyTypeError::new_err(format!(
+        "references[{i}]: {} has no native mirror (MinJerkWaypoints, PoseReference and JointReference do); run it with uvms_osc.simulate",
+        obj.get_type()
+    )))
+}
+
+fn rows2(py: Python<'_>, flat: &[f64], k: usize, w: usize) -> PyObject {
+    Array2::from_shape_vec((k, w), flat[..k * w].to_vec()).expect("shape").into_pyarray(py).into_any().unbind()
+}
+
+#[pymethods]
+impl PySimulator {
+    /// `Simulator(plant, controller, task_laws, references, xi0, zeta0, t_final, dt,
+    /// integrator="euler")`: the closed loop of `uvms_osc.simulate`, run natively. Laws must
+    /// be `PD`/`GSTA`, references `MinJerkWaypoints`/`PoseReference`/`JointReference`, tasks
+    /// built-in; everything else runs through `uvms_osc.simulate`.
+    #[new]
+    #[pyo3(signature = (plant, controller, task_laws, references, xi0, zeta0, t_final, dt, integrator = "euler"))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        plant: Bound<'_, PyModel>,
+        controller: Bound<'_, PyController>,
+        task_laws: &Bound<'_, PyAny>,
+        references: &Bound<'_, PyAny>,
+        xi0: &Bound<'_, PyAny>,
+        zeta0: &Bound<'_, PyAny>,
+        t_final: f64,
+        dt: f64,
+        integrator: &str,
+    ) -> PyResult<Self> {
+        if !(dt.is_finite() && dt > 0.0) || !(t_final.is_finite() && t_final >= 0.0) {
+            return Err(PyValueError::new_err("dt must be positive and t_final nonnegative, both finite"));
+        }
+        let method: Integrator = integrator.parse().map_err(to_pyerr)?;
+        let c = controller.get();
+        let pm = plant.get().model.clone();
+        let dims = c.ctrl.dims.clone();
+        let laws_py: Vec<Bound<'_, PyAny>> = task_laws.try_iter()?.collect::<PyResult<_>>()?;
+        let refs_py: Vec<Bound<'_, PyAny>> = references.try_iter()?.collect::<PyResult<_>>()?;
+        if laws_py.len() != dims.len() || refs_py.len() != dims.len() {
+            return Err(PyValueError::new_err(format!(
+                "{} tasks, {} laws and {} references: expected equal numbers",
+                dims.len(),
+                laws_py.len(),
+                refs_py.len()
+            )));
+        }
+        let laws = laws_py.iter().enumerate().map(|(i, l)| law(l, dims[i], i)).collect::<PyResult<Vec<_>>>()?;
+        let refs = refs_py.iter().enumerate().map(|(i, r)| reference(r, i)).collect::<PyResult<Vec<_>>>()?;
+        let xi0 = vec_arg(xi0, "xi0", pm.nq)?.as_slice()?.to_vec();
+        let zeta0 = vec_arg(zeta0, "zeta0", pm.nv)?.as_slice()?.to_vec();
+        let n_steps = (t_final / dt).round() as usize;
+        let st = SimState::new(pm, c.model.clone(), c.ctrl.clone(), laws, refs, xi0, zeta0, dt, n_steps, method).map_err(to_pyerr)?;
+        let task_names = c
+            .tasks
+            .iter()
+            .map(|t| t.bind(py).getattr("name").and_then(|n| n.extract()).unwrap_or_else(|_| "task".to_string()))
+            .collect();
+        let meta = PyDict::new(py);
+        meta.set_item("dt", dt)?;
+        meta.set_item("t_final", t_final)?;
+        meta.set_item("integrator", integrator)?;
+        meta.set_item("plant_integration", "native")?;
+        let lp = PyList::empty(py);
+        for l in &laws_py {
+            lp.append(if l.hasattr("parameters")? { l.call_method0("parameters")? } else { l.get_type().name()?.into_any() })?;
+        }
+        meta.set_item("laws", lp)?;
+        meta.set_item("task_specs", PyList::new(py, c.tasks.iter().map(|t| t.bind(py).repr().map(|r| r.to_string()).unwrap_or_default()))?)?;
+        meta.set_item("rank_thresholds", c.ctrl.thresholds.clone())?;
+        meta.set_item("controller", "uvms_osc._core.TaskPriorityController")?;
+        meta.set_item("plant", "uvms_osc._core.Model")?;
+        meta.set_item("simulator", "uvms_osc._core.Simulator")?;
+        Ok(PySimulator { state: Mutex::new(st), task_names, metadata: meta.into_any().unbind() })
+    }
+
+    /// One closed-loop step; False once the run is over.
+    fn step(&self, py: Python<'_>) -> PyResult<bool> {
+        let mut st = self.state.lock().unwrap_or_else(|e| e.into_inner());
+        let s: &mut SimState = &mut st;
+        native(py, || s.step())
+    }
+
+    /// Up to `n_steps` steps (all remaining if None), GIL released. Returns the steps taken.
+    #[pyo3(signature = (n_steps = None))]
+    fn run(&self, py: Python<'_>, n_steps: Option<usize>) -> PyResult<usize> {
+        let mut st = self.state.lock().unwrap_or_else(|e| e.into_inner());
+        let n = n_steps.unwrap_or(usize::MAX);
+        let s: &mut SimState = &mut st;
+        native(py, || s.run(n))
+    }
+
+    /// Back to the initial state, laws reset; the recording is overwritten from row 0.
+    fn reset(&self) {
+        self.state.lock().unwrap_or_else(|e| e.into_inner()).reset();
+    }
+
+    #[getter]
+    fn k(&self) -> usize {
+        self.state.lock().unwrap_or_else(|e| e.into_inner()).k
+    }
+    #[getter]
+    fn n_steps(&self) -> usize {
+        self.state.lock().unwrap_or_else(|e| e.into_inner()).n_steps
+    }
+    #[getter]
+    fn t(&self) -> f64 {
+        let st = self.state.lock().unwrap_or_else(|e| e.into_inner());
+        st.k as f64 * st.dt
+    }
+    #[getter]
+    fn xi<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
+        numpy::PyArray1::from_slice(py, &self.state.lock().unwrap_or_else(|e| e.into_inner()).xi)
+    }
+    #[getter]
+    fn zeta<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
+        numpy::PyArray1::from_slice(py, &self.state.lock().unwrap_or_else(|e| e.into_inner()).zeta)
+    }
+    #[getter]
+    fn status(&self) -> String {
+        self.state.lock().unwrap_or_else(|e| e.into_inner()).status.clone().unwrap_or_else(|| "ok".into())
+    }
+
+    /// The recording so far as a `uvms_osc.simulation.SimulationResult`.
+    fn result(&self, py: Python<'_>) -> PyResult<PyObject> {
+        let st = self.state.lock().unwrap_or_else(|e| e.into_inner());
+        let sim = py.import("uvms_osc.simulation")?;
+        let rec_cls = sim.getattr("TaskRecord")?;
+        let (k, nq, nv) = (st.k, st.plant.nq, st.plant.nv);
+        let r = &st.rec;
+        let tasks = PyList::empty(py);
+        for i in 0..st.ctrl.tasks.len() {
+            let (d, vd) = (st.ctrl.dims[i], st.value_dims[i]);
+            let kw = PyDict::new(py);
+            kw.set_item("name", &self.task_names[i])?;
+            kw.set_item("dim", d)?;
+            kw.set_item("reference", rows2(py, &r.reference[i], k, vd))?;
+            kw.set_item("value", rows2(py, &r.value[i], k, vd))?;
+            kw.set_item("error", rows2(py, &r.error[i], k, d))?;
+            kw.set_item("error_rate", rows2(py, &r.error_rate[i], k, d))?;
+            kw.set_item("acceleration", rows2(py, &r.acceleration[i], k, d))?;
+            kw.set_item("rank", Array1::from_vec(r.rank[i][..k].to_vec()).into_pyarray(py))?;
+            if !r.sigma[i].is_empty() {
+                kw.set_item("sigma", rows2(py, &r.sigma[i], k, d))?;
+                kw.set_item("v", rows2(py, &r.v[i], k, d))?;
+            }
+            tasks.append(rec_cls.call((), Some(&kw))?)?;
+        }
+        let kw = PyDict::new(py);
+        kw.set_item("t", Array1::from_vec(r.t[..k].to_vec()).into_pyarray(py))?;
+        kw.set_item("xi", rows2(py, &r.xi, k, nq))?;
+        kw.set_item("zeta", rows2(py, &r.zeta, k, nv))?;
+        kw.set_item("tau", rows2(py, &r.tau, k, nv))?;
+        kw.set_item("tasks", tasks)?;
+        kw.set_item("xi_final", numpy::PyArray1::from_slice(py, &st.xi))?;
+        kw.set_item("zeta_final", numpy::PyArray1::from_slice(py, &st.zeta))?;
+        kw.set_item("metadata", self.metadata.bind(py).call_method0("copy")?)?;
+        kw.set_item("status", st.status.clone().unwrap_or_else(|| "ok".into()))?;
+        Ok(sim.getattr("SimulationResult")?.call((), Some(&kw))?.unbind())
+    }
+}
+
+/// Runs every simulator to the end of its horizon on `threads` rayon threads (all cores if
+/// None), with the GIL released, and returns stacked arrays. Each loop is independent, so the
+/// output is bitwise the same for any thread count.
+#[pyfunction]
+#[pyo3(signature = (simulators, threads = None))]
+pub fn run_batch(py: Python<'_>, simulators: Vec<Bound<'_, PySimulator>>, threads: Option<usize>) -> PyResult<PyObject> {
+    if simulators.is_empty() {
+        return Err(PyValueError::new_err("simulators: expected at least one Simulator"));
+    }
+    for (i, s) in simulators.iter().enumerate() {
+        for o in &simulators[..i] {
+            if o.is(s) {
+                return Err(PyValueError::new_err(format!("simulators[{i}]: the same Simulator appears twice")));
+            }
+        }
+    }
+    let mut guards: Vec<_> = simulators.iter().map(|s| s.get().state.lock().unwrap_or_else(|e| e.into_inner())).collect();
+    let (nq, nv, K) = (guards[0].plant.nq, guards[0].plant.nv, guards[0].n_steps);
+    for (i, g) in guards.iter().enumerate() {
+        if g.plant.nq != nq || g.n_steps != K {
+            return Err(PyValueError::new_err(format!("simulators[{i}]: every simulator must have the same model size and number of steps")));
+        }
+    }
+    let mut refs: Vec<&mut SimState> = guards.iter_mut().map(|g| &mut **g).collect();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .map_err(|e| PyValueError::new_err(format!("threads: {e}")))?;
+    native(py, || {
+        pool.install(|| {
+            refs.par_iter_mut().for_each(|s| {
+                s.reset();
+                s.run(usize::MAX);
+            })
+        })
+    })?;
+    let B = refs.len();
+    let mut xi = Array3::<f64>::zeros((B, K, nq));
+    let mut zeta = Array3::<f64>::zeros((B, K, nv));
+    let mut tau = Array3::<f64>::zeros((B, K, nv));
+    let r = refs[0].ctrl.tasks.len();
+    let mut errors: Vec<Array3<f64>> = (0..r).map(|i| Array3::zeros((B, K, refs[0].ctrl.dims[i]))).collect();
+    let mut ranks: Vec<Array2<i64>> = (0..r).map(|_| Array2::zeros((B, K))).collect();
+    let mut steps = Vec::with_capacity(B);
+    let mut status = Vec::with_capacity(B);
+    for (b, s) in refs.iter().enumerate() {
+        let k = s.k;
+        steps.push(k);
+        status.push(s.status.clone().unwrap_or_else(|| "ok".into()));
+        for t in 0..k {
+            for c in 0..nq {
+                xi[(b, t, c)] = s.rec.xi[t * nq + c];
+            }
+            for c in 0..nv {
+                zeta[(b, t, c)] = s.rec.zeta[t * nv + c];
+                tau[(b, t, c)] = s.rec.tau[t * nv + c];
+            }
+            for i in 0..r.min(s.ctrl.tasks.len()) {
+                let d = s.ctrl.dims[i];
+                for c in 0..d.min(errors[i].shape()[2]) {
+                    errors[i][(b, t, c)] = s.rec.error[i][t * d + c];
+                }
+                ranks[i][(b, t)] = s.rec.rank[i][t];
+            }
+        }
+    }
+    let dt = refs[0].dt;
+    drop(refs);
+    drop(guards);
+    let out = PyDict::new(py);
+    out.set_item("t", Array1::from_shape_fn(K, |k| k as f64 * dt).into_pyarray(py))?;
+    out.set_item("xi", xi.into_pyarray(py))?;
+    out.set_item("zeta", zeta.into_pyarray(py))?;
+    out.set_item("tau", tau.into_pyarray(py))?;
+    out.set_item("errors", PyList::new(py, errors.into_iter().map(|e| e.into_pyarray(py)))?)?;
+    out.set_item("ranks", PyList::new(py, ranks.into_iter().map(|e| e.into_pyarray(py)))?)?;
+    out.set_item("steps", steps)?;
+    out.set_item("status", status)?;
+    Ok(out.into_any().unbind())
+}

@@ -1,0 +1,268 @@
+//! `SimState`: everything one closed-loop run needs, preallocated; `step` allocates nothing.
+use super::{Law, Reference};
+use crate::algorithms::{frame_pose, step as integrate, Integrator};
+use crate::control::{Controller, ControllerData, TaskKind};
+use crate::data::Data;
+use crate::error::{Error, Result};
+use crate::model::Model;
+use crate::spatial::rot_to_quat;
+use std::sync::Arc;
+
+/// Row-major time series, one row per step (the state at the start of the step).
+#[derive(Clone, Debug, Default)]
+pub struct Recording {
+    pub t: Vec<f64>,
+    pub xi: Vec<f64>,
+    pub zeta: Vec<f64>,
+    pub tau: Vec<f64>,
+    /// Per task: `[reference value, value, error, error_rate, acceleration, sigma, v]`, rank.
+    pub reference: Vec<Vec<f64>>,
+    pub value: Vec<Vec<f64>>,
+    pub error: Vec<Vec<f64>>,
+    pub error_rate: Vec<Vec<f64>>,
+    pub acceleration: Vec<Vec<f64>>,
+    pub sigma: Vec<Vec<f64>>,
+    pub v: Vec<Vec<f64>>,
+    pub rank: Vec<Vec<i64>>,
+}
+
+#[derive(Clone, Debug)]
+pub struct SimState {
+    pub plant: Arc<Model>,
+    pub pdata: Data,
+    pub estimate: Arc<Model>,
+    pub edata: Data,
+    pub ctrl: Controller,
+    pub cd: ControllerData,
+    pub laws: Vec<Law>,
+    pub refs: Vec<Reference>,
+    pub xi0: Vec<f64>,
+    pub zeta0: Vec<f64>,
+    pub xi: Vec<f64>,
+    pub zeta: Vec<f64>,
+    pub dt: f64,
+    pub integrator: Integrator,
+    /// Steps taken and the capacity of the recording.
+    pub k: usize,
+    pub n_steps: usize,
+    pub status: Option<String>,
+    pub rec: Recording,
+    /// Width of each task's reference/value row (7 for poses, 3 for positions, n for joints).
+    pub value_dims: Vec<usize>,
+    // per-task scratch
+    rv: Vec<Vec<f64>>,
+    rr: Vec<Vec<f64>>,
+    ra: Vec<Vec<f64>>,
+    e: Vec<Vec<f64>>,
+    ed: Vec<Vec<f64>>,
+    a: Vec<Vec<f64>>,
+    val: Vec<Vec<f64>>,
+}
+
+impl SimState {
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        plant: Arc<Model>,
+        estimate: Arc<Model>,
+        ctrl: Controller,
+        laws: Vec<Law>,
+        refs: Vec<Reference>,
+        xi0: Vec<f64>,
+        zeta0: Vec<f64>,
+        dt: f64,
+        n_steps: usize,
+        integrator: Integrator,
+    ) -> Result<SimState> {
+        let r = ctrl.tasks.len();
+        if laws.len() != r || refs.len() != r {
+            return Err(Error::Input(format!("{r} tasks, {} laws and {} references: expected equal numbers", laws.len(), refs.len())));
+        }
+        if plant.nv != estimate.nv {
+            return Err(Error::Input(format!("plant has nv = {}, the controller's model nv = {}", plant.nv, estimate.nv)));
+        }
+        let mut value_dims = Vec::new();
+        for (i, t) in ctrl.tasks.iter().enumerate() {
+            let vd = match t {
+                TaskKind::Frame(_) => 7,
+                TaskKind::Position(_) => 3,
+                TaskKind::Joint => estimate.n_joints,
+                TaskKind::External(_) => return Err(Error::Input(format!("tasks[{i}]: only built-in tasks run natively; use uvms_osc.simulate"))),
+            };
+            let ok = matches!((t, &refs[i]), (TaskKind::Frame(_), Reference::MinJerk { .. } | Reference::Pose { .. }) | (TaskKind::Joint, Reference::Joint { .. }));
+            if !ok {
+                return Err(Error::Input(format!("references[{i}]: does not fit task {t:?}")));
+            }
+            if let (TaskKind::Joint, Reference::Joint { theta, .. }) = (t, &refs[i]) {
+                if theta.len() != estimate.n_joints {
+                    return Err(Error::Input(format!("references[{i}]: {} joint angles for {} joints", theta.len(), estimate.n_joints)));
+                }
+            }
+            value_dims.push(vd);
+        }
+        let dims = ctrl.dims.clone();
+        for (i, l) in laws.iter().enumerate() {
+            let n = match l {
+                Law::Pd { kp, kd } => kp.len().max(kd.len()),
+                Law::Gsta { v, .. } => v.len(),
+            };
+            if n != dims[i] {
+                return Err(Error::Input(format!("task_laws[{i}]: sized for {n} coordinates, the task has {}", dims[i])));
+            }
+        }
+        let per = |d: &[usize]| d.iter().map(|&x| vec![0.0; x]).collect::<Vec<_>>();
+        let (nq, nv) = (plant.nq, plant.nv);
+        let rec = Recording {
+            t: vec![0.0; n_steps],
+            xi: vec![0.0; n_steps * nq],
+            zeta: vec![0.0; n_steps * nv],
+            tau: vec![0.0; n_steps * nv],
+            reference: value_dims.iter().map(|&d| vec![0.0; n_steps * d]).collect(),
+            value: value_dims.iter().map(|&d| vec![0.0; n_steps * d]).collect(),
+            error: dims.iter().map(|&d| vec![0.0; n_steps * d]).collect(),
+            error_rate: dims.iter().map(|&d| vec![0.0; n_steps * d]).collect(),
+            acceleration: dims.iter().map(|&d| vec![0.0; n_steps * d]).collect(),
+            sigma: laws.iter().zip(&dims).map(|(l, &d)| if l.state().is_some() { vec![0.0; n_steps * d] } else { vec![] }).collect(),
+            v: laws.iter().zip(&dims).map(|(l, &d)| if l.state().is_some() { vec![0.0; n_steps * d] } else { vec![] }).collect(),
+            rank: dims.iter().map(|_| vec![0; n_steps]).collect(),
+        };
+        let cd = ctrl.data(&estimate);
+        Ok(SimState {
+            pdata: Data::new(&plant),
+            edata: Data::new(&estimate),
+            cd,
+            rv: per(&value_dims),
+            rr: per(&dims),
+            ra: per(&dims),
+            e: per(&dims),
+            ed: per(&dims),
+            a: per(&dims),
+            val: per(&value_dims),
+            value_dims,
+            plant,
+            estimate,
+            ctrl,
+            laws,
+            refs,
+            xi: xi0.clone(),
+            zeta: zeta0.clone(),
+            xi0,
+            zeta0,
+            dt,
+            integrator,
+            k: 0,
+            n_steps,
+            status: None,
+            rec,
+        })
+    }
+
+    pub fn reset(&mut self) {
+        self.xi.copy_from_slice(&self.xi0);
+        self.zeta.copy_from_slice(&self.zeta0);
+        self.k = 0;
+        self.status = None;
+        for l in &mut self.laws {
+            l.reset();
+        }
+    }
+
+    pub fn done(&self) -> bool {
+        self.k >= self.n_steps || self.status.is_some()
+    }
+
+    /// One closed-loop step (the order of `uvms_osc.simulate`). Returns false when the run
+    /// is over (capacity reached or a non-finite value stopped it).
+    pub fn step(&mut self) -> bool {
+        if self.done() {
+            return false;
+        }
+        let k = self.k;
+        let t = k as f64 * self.dt;
+        let (m, nq, nv) = (&*self.estimate, self.plant.nq, self.plant.nv);
+        if let Err(e) = self.ctrl.prepare(m, &mut self.edata, &mut self.cd, &self.xi, &self.zeta) {
+            self.status = Some(format!("{e} at t={t:.4}"));
+            return false;
+        }
+        for i in 0..self.ctrl.tasks.len() {
+            let d = self.ctrl.dims[i];
+            self.refs[i].evaluate(t, &mut self.rv[i], &mut self.rr[i], &mut self.ra[i]);
+            let task = self.ctrl.tasks[i];
+            task.error(m, &self.edata, &self.xi, &self.rv[i], &mut self.e[i]);
+            // error rate: J zeta - x_dot_d
+            let J = &self.cd.J[i];
+            for r in 0..d {
+                let mut s = 0.0;
+                for c in 0..nv {
+                    s += J[(r, c)] * self.zeta[c];
+                }
+                self.ed[i][r] = s - self.rr[i][r];
+            }
+            self.laws[i].command(&self.e[i], &self.ed[i], &self.ra[i], &mut self.a[i]);
+            // logged task value
+            match task {
+                TaskKind::Frame(f) | TaskKind::Position(f) => {
+                    let X = frame_pose(m, &self.edata, f);
+                    self.val[i][..3].copy_from_slice(X.p.as_slice());
+                    if let TaskKind::Frame(_) = task {
+                        self.val[i][3..7].copy_from_slice(&rot_to_quat(&X.R));
+                    }
+                }
+                TaskKind::Joint => self.val[i].copy_from_slice(&self.xi[7..]),
+                TaskKind::External(_) => {}
+            }
+            let vd = self.value_dims[i];
+            let rec = &mut self.rec;
+            rec.reference[i][k * vd..(k + 1) * vd].copy_from_slice(&self.rv[i][..vd]);
+            rec.value[i][k * vd..(k + 1) * vd].copy_from_slice(&self.val[i][..vd]);
+            rec.error[i][k * d..(k + 1) * d].copy_from_slice(&self.e[i]);
+            rec.error_rate[i][k * d..(k + 1) * d].copy_from_slice(&self.ed[i]);
+            rec.acceleration[i][k * d..(k + 1) * d].copy_from_slice(&self.a[i]);
+            if let Some((sigma, v)) = self.laws[i].state() {
+                rec.sigma[i][k * d..(k + 1) * d].copy_from_slice(sigma);
+                rec.v[i][k * d..(k + 1) * d].copy_from_slice(v);
+            }
+        }
+        {
+            let a: [&[f64]; 8] = std::array::from_fn(|i| if i < self.a.len() { self.a[i].as_slice() } else { &[][..] });
+            let r = self.a.len();
+            if r <= 8 {
+                self.ctrl.solve(&mut self.cd, &a[..r]);
+            } else {
+                let v: Vec<&[f64]> = self.a.iter().map(|x| x.as_slice()).collect();
+                self.ctrl.solve(&mut self.cd, &v);
+            }
+        }
+        for i in 0..self.laws.len() {
+            self.laws[i].advance(self.dt, &self.cd.U[i], self.cd.rank[i]);
+            self.rec.rank[i][k] = self.cd.rank[i] as i64;
+        }
+        let rec = &mut self.rec;
+        rec.t[k] = t;
+        rec.xi[k * nq..(k + 1) * nq].copy_from_slice(&self.xi);
+        rec.zeta[k * nv..(k + 1) * nv].copy_from_slice(&self.zeta);
+        rec.tau[k * nv..(k + 1) * nv].copy_from_slice(self.cd.tau.as_slice());
+        self.k = k + 1;
+        if self.cd.tau.iter().any(|x| !x.is_finite()) {
+            self.status = Some(format!("non-finite control force at t={t:.4}"));
+            return false;
+        }
+        if let Err(e) = integrate(&self.plant, &mut self.pdata, &mut self.xi, &mut self.zeta, self.cd.tau.as_slice(), self.dt, self.integrator) {
+            self.status = Some(format!("{e} after t={t:.4}"));
+            return false;
+        }
+        if self.xi.iter().chain(self.zeta.iter()).any(|x| !x.is_finite()) {
+            self.status = Some(format!("non-finite state after t={t:.4}"));
+            return false;
+        }
+        true
+    }
+
+    /// Up to `n` steps; returns how many were taken.
+    pub fn run(&mut self, n: usize) -> usize {
+        let mut taken = 0;
+        while taken < n && self.step() {
+            taken += 1;
+        }
+        taken
+    }
+}
