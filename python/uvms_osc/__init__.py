@@ -1,0 +1,39 @@
+"""uvms-osc: task-priority operational space control of vehicle-manipulator systems whose
+dynamic model is wrong.
+
+The dynamics (seed eq. 1), the controller (eqs. 9-18) and the native closed loop run in the
+Rust core (``uvms_osc._core``); tasks, task laws, references, the Python simulation loop,
+the paper's diagnostics and the study live in Python. ``uvms_osc.reference`` is the
+pure-NumPy twin that the parity tests hold the core to.
+"""
+from ._core import Model, ModelError, Simulator, TaskPriorityController
+from ._core import __version__ as _core_version
+from .batch import simulate_batch
+from .control import GSTA, PD, ControlOutput, TaskLaw
+from .simulation import SimulationResult, TaskRecord, simulate
+from .tasks import FrameTask, JointTask, PositionTask, Task
+from .trajectories import JointReference, MinJerkWaypoints, PoseReference
+
+__version__ = _core_version
+
+__all__ = [
+    "Model",
+    "ModelError",
+    "TaskPriorityController",
+    "Simulator",
+    "simulate",
+    "simulate_batch",
+    "SimulationResult",
+    "TaskRecord",
+    "Task",
+    "FrameTask",
+    "PositionTask",
+    "JointTask",
+    "TaskLaw",
+    "PD",
+    "GSTA",
+    "ControlOutput",
+    "PoseReference",
+    "JointReference",
+    "MinJerkWaypoints",
+]
