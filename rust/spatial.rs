@@ -71,6 +71,13 @@ pub fn rpy(r: f64, p: f64, y: f64) -> M3 {
     )
 }
 
+/// `q / |q|` of a scalar-first quaternion slice.
+#[inline(always)]
+pub fn unit_quat(q: &[f64]) -> [f64; 4] {
+    let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
+    [q[0] / n, q[1] / n, q[2] / n, q[3] / n]
+}
+
 /// Rotation matrix of a unit quaternion `q = [eta, e1, e2, e3]` (scalar first).
 pub fn quat_to_rot(q: &[f64]) -> M3 {
     let (w, x, y, z) = (q[0], q[1], q[2], q[3]);

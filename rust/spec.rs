@@ -191,7 +191,7 @@ fn field<'a>(v: &'a Value, key: &str) -> Option<&'a Value> {
 }
 
 fn required<'a>(v: &'a Value, key: &str, path: &str) -> Result<&'a Value> {
-    field(v, key).ok_or_else(|| Error::model(format!("{path}.{key}"), "missing required field"))
+    field(v, key).ok_or_else(|| Error::model(join_path(path, key), "missing required field"))
 }
 
 fn join_path(path: &str, key: &str) -> String {
@@ -373,7 +373,7 @@ fn parse_link(l: &Value, p: &str) -> Result<LinkSpec> {
     };
     let cob = match field(l, "cob") {
         Some(x) => vec_n::<3>(x, &join_path(p, "cob"))?,
-        None => com,
+        None => [0.0; 3],
     };
     let added_mass = match field(l, "added_mass") {
         Some(x) => Some(mat_n::<6>(x, &join_path(p, "added_mass"))?),

@@ -5,7 +5,7 @@ use crate::algorithms::{crba, forward_kinematics, rnea, Terms};
 use crate::data::Data;
 use crate::error::{Error, Result};
 use crate::model::Model;
-use crate::spatial::quat_to_rot;
+use crate::spatial::{quat_to_rot, unit_quat};
 use nalgebra::{DMatrix, DVector};
 
 /// Lower Cholesky factor of `data.M` into `data.L`. Fails if `M` is not positive definite.
@@ -81,7 +81,7 @@ pub fn inverse_dynamics(model: &Model, data: &mut Data, xi: &[f64], zeta: &[f64]
 
 /// `xi_dot = J_xi(q) zeta` (eqs. 1a, 2): `[R_IB v; T_q(q) w; theta_dot]`.
 pub fn configuration_rate(model: &Model, xi: &[f64], zeta: &[f64], out: &mut [f64]) {
-    let q = &xi[3..7];
+    let q = &unit_quat(&xi[3..7]);
     let R = quat_to_rot(q);
     let v = R * nalgebra::Vector3::new(zeta[0], zeta[1], zeta[2]);
     out[0..3].copy_from_slice(v.as_slice());

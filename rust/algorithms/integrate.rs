@@ -4,7 +4,7 @@ use crate::algorithms::{configuration_rate, forward_dynamics};
 use crate::data::Data;
 use crate::error::{Error, Result};
 use crate::model::Model;
-use crate::spatial::{quat_mul, quat_to_rot, V3};
+use crate::spatial::{quat_mul, quat_to_rot, unit_quat, V3};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Integrator {
@@ -69,7 +69,8 @@ fn step_with(
                 }
             } else {
                 // p += dt R_IB v ; q <- q ⊗ exp(dt w / 2) ; theta += dt theta_dot.
-                let R = quat_to_rot(&xi[3..7]);
+                let q0 = unit_quat(&xi[3..7]);
+                let R = quat_to_rot(&q0);
                 let v = R * V3::new(zeta[0], zeta[1], zeta[2]);
                 for k in 0..3 {
                     xi[k] += dt * v[k];
@@ -82,7 +83,7 @@ fn step_with(
                 } else {
                     [1.0, 0.5 * dt * w[0], 0.5 * dt * w[1], 0.5 * dt * w[2]]
                 };
-                let q = quat_mul(&[xi[3], xi[4], xi[5], xi[6]], &dq);
+                let q = quat_mul(&q0, &dq);
                 xi[3..7].copy_from_slice(&q);
                 for k in 0..model.n_joints {
                     xi[7 + k] += dt * zeta[6 + k];

@@ -1,11 +1,13 @@
 //! Forward kinematics: link poses from `xi`, link body velocities from `zeta`.
 use crate::data::Data;
 use crate::model::Model;
-use crate::spatial::{axis_angle, quat_to_rot, Xform, V3, V6};
+use crate::spatial::{axis_angle, quat_to_rot, unit_quat, Xform, V3, V6};
 
 /// Fills `X_P` and `X_I`. Cost: one Rodrigues rotation and one compose per joint.
 pub fn forward_kinematics(model: &Model, data: &mut Data, xi: &[f64]) {
-    let base = Xform::new(quat_to_rot(&xi[3..7]), V3::new(xi[0], xi[1], xi[2]));
+    // The quaternion is normalised on entry, so R is a rotation even off the unit sphere
+    // (e.g. inside an RK4 stage).
+    let base = Xform::new(quat_to_rot(&unit_quat(&xi[3..7])), V3::new(xi[0], xi[1], xi[2]));
     data.X_P[0] = base;
     data.X_I[0] = base;
     for i in 1..model.n_links() {

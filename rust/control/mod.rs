@@ -1,6 +1,7 @@
 //! Task-priority operational space control (seed eqs. 3–18) on an estimated model.
 pub mod eigen;
 pub mod osc;
+pub mod small;
 pub mod task;
 
 pub use osc::{Controller, ControllerData};

@@ -11,6 +11,7 @@
 //! so `M^-1` is formed once and every later product is with `P_i`. All storage is in
 //! `ControllerData`, sized once.
 use super::eigen::jacobi_eigen;
+use super::small;
 use super::task::TaskKind;
 use crate::algorithms::{crba, factor_mass_matrix, forward_kinematics, forward_velocity, rnea, solve_mass_matrix, Terms};
 use crate::data::Data;
@@ -64,6 +65,12 @@ pub struct ControllerData {
     lb: Vec<DVector<f64>>,
     s: DVector<f64>,
     Ms: DVector<f64>,
+    y: DVector<f64>,
+    c1: Vec<DVector<f64>>,
+    c2: Vec<DVector<f64>>,
+    /// Form the `N_i` matrices (on by default; the native simulator turns it off because it
+    /// only needs `tau`). When off, `N` holds stale values.
+    pub form_projectors: bool,
     J6: DMatrix<f64>,
 }
 
@@ -119,6 +126,10 @@ impl Controller {
             lb: perv(&|d| DVector::zeros(d)),
             s: DVector::zeros(nv),
             Ms: DVector::zeros(nv),
+            y: DVector::zeros(nv),
+            c1: perv(&|d| DVector::zeros(d)),
+            c2: perv(&|d| DVector::zeros(d)),
+            form_projectors: true,
             J6: DMatrix::zeros(6, nv),
         }
     }
@@ -146,7 +157,9 @@ impl Controller {
     }
 
     /// Projectors, task inertias and torques (eqs. 9–18) from the prepared state and the
-    /// desired task accelerations `a[i]` (length d_i each).
+    /// desired task accelerations `a[i]` (length d_i each). With `cd.form_projectors` off
+    /// (the native simulator), `N_i` is not formed: `N_i tau_i` is applied factor by factor,
+    /// `N_i = prod_{j<i} (I - J_j^T Lambda_j J_j P_j)`, which is cheaper than the matrices.
     pub fn solve(&self, cd: &mut ControllerData, a: &[&[f64]]) {
         let r = self.tasks.len();
         cd.P.copy_from(&cd.Minv);
@@ -155,8 +168,8 @@ impl Controller {
             let d = self.dims[i];
             cd.J[i].transpose_to(&mut cd.Jt[i]);
             // PJt = P_i J_i^T ; Phi_i = J_i P_i J_i^T.
-            cd.PJt[i].gemm(1.0, &cd.P, &cd.Jt[i], 0.0);
-            cd.phi[i].gemm(1.0, &cd.J[i], &cd.PJt[i], 0.0);
+            small::gemm(&mut cd.PJt[i], 1.0, &cd.P, &cd.Jt[i], 0.0);
+            small::gemm_tn(&mut cd.phi[i], &cd.Jt[i], &cd.PJt[i]);
             {
                 let phi = &mut cd.phi[i];
                 for p in 0..d {
@@ -194,34 +207,50 @@ impl Controller {
             L.fill(0.0);
             for k in 0..rank {
                 let inv = 1.0 / ev[k];
-                for p in 0..d {
-                    let up = U[(p, k)] * inv;
-                    for q in 0..d {
-                        L[(p, q)] += up * U[(q, k)];
+                for q in 0..d {
+                    let uq = U[(q, k)] * inv;
+                    for p in 0..d {
+                        L[(p, q)] += U[(p, k)] * uq;
                     }
                 }
             }
             // eq. (17): b = a_i - J_dot_i zeta - J_i M^-1 sum_{j<i} N_j tau_j
-            cd.Ms.gemv(1.0, &cd.Minv, &cd.s, 0.0);
+            small::gemv(&mut cd.Ms, 1.0, &cd.Minv, &cd.s, 0.0);
             for k in 0..d {
                 cd.b[i][k] = a[i][k] - cd.Jdz[i][k];
             }
-            cd.b[i].gemv(-1.0, &cd.J[i], &cd.Ms, 1.0);
-            cd.lb[i].gemv(1.0, &cd.Lambda[i], &cd.b[i], 0.0);
-            cd.tau_i[i].gemv(1.0, &cd.Jt[i], &cd.lb[i], 0.0);
-            // eq. (18): accumulate N_i tau_i
-            cd.s.gemv(1.0, &cd.N[i], &cd.tau_i[i], 1.0);
+            small::gemv(&mut cd.b[i], -1.0, &cd.J[i], &cd.Ms, 1.0);
+            small::gemv(&mut cd.lb[i], 1.0, &cd.Lambda[i], &cd.b[i], 0.0);
+            small::gemv(&mut cd.tau_i[i], 1.0, &cd.Jt[i], &cd.lb[i], 0.0);
             if i + 1 < r {
-                // eq. (9): N_{i+1} = N_i - (N_i J_i^T) Lambda_i (J_i P_i), J_i P_i = (P_i J_i^T)^T
-                cd.NJt[i].gemm(1.0, &cd.N[i], &cd.Jt[i], 0.0);
+                // J_i P_i = (P_i J_i^T)^T, used by eq. (9) and the P recursion.
                 cd.PJt[i].transpose_to(&mut cd.JP[i]);
-                cd.tmp_nd[i].gemm(1.0, &cd.NJt[i], &cd.Lambda[i], 0.0);
-                let (head, tail) = cd.N.split_at_mut(i + 1);
-                tail[0].copy_from(&head[i]);
-                tail[0].gemm(-1.0, &cd.tmp_nd[i], &cd.JP[i], 1.0);
+            }
+            // eq. (18): accumulate N_i tau_i
+            if cd.form_projectors || i == 0 {
+                small::gemv(&mut cd.s, 1.0, &cd.N[i], &cd.tau_i[i], 1.0);
+            } else {
+                cd.y.copy_from(&cd.tau_i[i]);
+                for j in (0..i).rev() {
+                    let (c, c2) = (&mut cd.c1[j], &mut cd.c2[j]);
+                    small::gemv(c, 1.0, &cd.JP[j], &cd.y, 0.0);
+                    small::gemv(c2, 1.0, &cd.Lambda[j], c, 0.0);
+                    small::gemv(&mut cd.y, -1.0, &cd.Jt[j], c2, 1.0);
+                }
+                cd.s += &cd.y;
+            }
+            if i + 1 < r {
+                if cd.form_projectors {
+                    // eq. (9): N_{i+1} = N_i - (N_i J_i^T) Lambda_i (J_i P_i)
+                    small::gemm(&mut cd.NJt[i], 1.0, &cd.N[i], &cd.Jt[i], 0.0);
+                    small::gemm(&mut cd.tmp_nd[i], 1.0, &cd.NJt[i], &cd.Lambda[i], 0.0);
+                    let (head, tail) = cd.N.split_at_mut(i + 1);
+                    tail[0].copy_from(&head[i]);
+                    small::gemm(&mut tail[0], -1.0, &cd.tmp_nd[i], &cd.JP[i], 1.0);
+                }
                 // P_{i+1} = P_i - (P_i J_i^T) Lambda_i (P_i J_i^T)^T
-                cd.tmp_nd[i].gemm(1.0, &cd.PJt[i], &cd.Lambda[i], 0.0);
-                cd.P.gemm(-1.0, &cd.tmp_nd[i], &cd.JP[i], 1.0);
+                small::gemm(&mut cd.tmp_nd[i], 1.0, &cd.PJt[i], &cd.Lambda[i], 0.0);
+                small::gemm(&mut cd.P, -1.0, &cd.tmp_nd[i], &cd.JP[i], 1.0);
             }
         }
         cd.tau.copy_from(&cd.s);

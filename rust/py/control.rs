@@ -1,7 +1,7 @@
 //! `uvms_osc.TaskPriorityController`: the Rust controller (eqs. 9–18) with Python tasks.
 //! Built-in tasks (`native_spec()` not None) are evaluated natively; any other task object
 //! is called back for `jacobian(model, xi)` and `bias_acceleration(model, xi, zeta)`.
-use super::convert::{mat_arg, mat_out, to_pyerr, vec_arg, vec_out};
+use super::convert::{mat_arg, mat_out, to_pyerr, vec_arg, vec_out, xi_arg};
 use super::model::PyModel;
 use crate::control::{Controller, ControllerData, TaskKind};
 use crate::data::Data;
@@ -151,7 +151,7 @@ impl PyController {
     /// per task). Returns a `uvms_osc.control.output.ControlOutput`.
     fn compute<'py>(&self, py: Python<'py>, xi: &Bound<'py, PyAny>, zeta: &Bound<'py, PyAny>, accelerations: &Bound<'py, PyAny>) -> PyResult<PyObject> {
         let m = &*self.model;
-        let (xi, zeta) = (vec_arg(xi, "xi", m.nq)?, vec_arg(zeta, "zeta", m.nv)?);
+        let (xi, zeta) = (xi_arg(xi, m.nq)?, vec_arg(zeta, "zeta", m.nv)?);
         let (xi, zeta) = (xi.as_slice()?, zeta.as_slice()?);
         let r = self.ctrl.tasks.len();
         let items: Vec<Bound<'py, PyAny>> = accelerations.try_iter()?.collect::<PyResult<_>>()?;

@@ -58,6 +58,17 @@ pub fn vec_arg<'py>(obj: &Bound<'py, PyAny>, name: &str, n: usize) -> PyResult<P
     Ok(arr)
 }
 
+/// `xi` (nq): `vec_arg` plus a quaternion that can be normalised.
+pub fn xi_arg<'py>(obj: &Bound<'py, PyAny>, nq: usize) -> PyResult<PyReadonlyArray1<'py, f64>> {
+    let arr = vec_arg(obj, "xi", nq)?;
+    let q = &arr.as_slice()?[3..7];
+    let n2: f64 = q.iter().map(|x| x * x).sum();
+    if !(n2 > 1e-24) {
+        return Err(PyValueError::new_err("xi: the quaternion xi[3:7] is zero (it is normalised on use, so any nonzero one is accepted)"));
+    }
+    Ok(arr)
+}
+
 /// A float64 2-D array argument of shape `(r, c)`, finite, copied row-major into a Vec.
 pub fn mat_arg(obj: &Bound<'_, PyAny>, name: &str, r: Option<usize>, c: Option<usize>) -> PyResult<(usize, usize, Vec<f64>)> {
     let np = obj.py().import("numpy")?;

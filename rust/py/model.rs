@@ -1,5 +1,5 @@
 //! `uvms_osc.Model`: the api.md methods over the Rust core.
-use super::convert::{from_value, mat_out, native, to_pyerr, to_value, vec_arg, vec_out};
+use super::convert::{from_value, mat_out, native, to_pyerr, to_value, vec_arg, vec_out, xi_arg};
 use crate::algorithms as alg;
 use crate::algorithms::{Integrator, Terms};
 use crate::data::Data;
@@ -107,7 +107,7 @@ impl PyModel {
 
     /// `M(theta)`, rigid body plus added mass, (nv, nv).
     fn mass_matrix<'py>(&self, py: Python<'py>, xi: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let xi = vec_arg(xi, "xi", self.model.nq)?;
+        let xi = xi_arg(xi, self.model.nq)?;
         let xi = xi.as_slice()?;
         let m = &*self.model;
         let M = native(py, || {
@@ -146,7 +146,7 @@ impl PyModel {
         tau: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let m = &*self.model;
-        let (xi, zeta, tau) = (vec_arg(xi, "xi", m.nq)?, vec_arg(zeta, "zeta", m.nv)?, vec_arg(tau, "tau", m.nv)?);
+        let (xi, zeta, tau) = (xi_arg(xi, m.nq)?, vec_arg(zeta, "zeta", m.nv)?, vec_arg(tau, "tau", m.nv)?);
         let (xi, zeta, tau) = (xi.as_slice()?, zeta.as_slice()?, tau.as_slice()?);
         let out = native(py, || {
             let mut out = vec![0.0; m.nv];
@@ -165,7 +165,7 @@ impl PyModel {
         zeta_dot: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let m = &*self.model;
-        let (xi, zeta, zd) = (vec_arg(xi, "xi", m.nq)?, vec_arg(zeta, "zeta", m.nv)?, vec_arg(zeta_dot, "zeta_dot", m.nv)?);
+        let (xi, zeta, zd) = (xi_arg(xi, m.nq)?, vec_arg(zeta, "zeta", m.nv)?, vec_arg(zeta_dot, "zeta_dot", m.nv)?);
         let (xi, zeta, zd) = (xi.as_slice()?, zeta.as_slice()?, zd.as_slice()?);
         let out = native(py, || {
             let mut out = vec![0.0; m.nv];
@@ -178,7 +178,7 @@ impl PyModel {
     /// `xi_dot = J_xi(q) zeta` (eqs. 1a, 2), (nq,).
     fn configuration_rate<'py>(&self, py: Python<'py>, xi: &Bound<'py, PyAny>, zeta: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let m = &*self.model;
-        let (xi, zeta) = (vec_arg(xi, "xi", m.nq)?, vec_arg(zeta, "zeta", m.nv)?);
+        let (xi, zeta) = (xi_arg(xi, m.nq)?, vec_arg(zeta, "zeta", m.nv)?);
         let mut out = vec![0.0; m.nq];
         alg::configuration_rate(m, xi.as_slice()?, zeta.as_slice()?, &mut out);
         Ok(vec_out(py, &out))
@@ -187,7 +187,7 @@ impl PyModel {
     /// `1/2 zeta^T M zeta`.
     fn kinetic_energy(&self, py: Python<'_>, xi: &Bound<'_, PyAny>, zeta: &Bound<'_, PyAny>) -> PyResult<f64> {
         let m = &*self.model;
-        let (xi, zeta) = (vec_arg(xi, "xi", m.nq)?, vec_arg(zeta, "zeta", m.nv)?);
+        let (xi, zeta) = (xi_arg(xi, m.nq)?, vec_arg(zeta, "zeta", m.nv)?);
         let (xi, zeta) = (xi.as_slice()?, zeta.as_slice()?);
         native(py, || alg::kinetic_energy(m, &mut self.data(), xi, zeta))
     }
@@ -201,7 +201,7 @@ impl PyModel {
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
         let m = &*self.model;
         let f = self.frame(frame)?;
-        let xi = vec_arg(xi, "xi", m.nq)?;
+        let xi = xi_arg(xi, m.nq)?;
         let xi = xi.as_slice()?;
         let X = native(py, || {
             let mut d = self.data();
@@ -215,7 +215,7 @@ impl PyModel {
     fn frame_jacobian<'py>(&self, py: Python<'py>, xi: &Bound<'py, PyAny>, frame: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let m = &*self.model;
         let f = self.frame(frame)?;
-        let xi = vec_arg(xi, "xi", m.nq)?;
+        let xi = xi_arg(xi, m.nq)?;
         let xi = xi.as_slice()?;
         let J = native(py, || {
             let mut d = self.data();
@@ -237,7 +237,7 @@ impl PyModel {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let m = &*self.model;
         let f = self.frame(frame)?;
-        let (xi, zeta) = (vec_arg(xi, "xi", m.nq)?, vec_arg(zeta, "zeta", m.nv)?);
+        let (xi, zeta) = (xi_arg(xi, m.nq)?, vec_arg(zeta, "zeta", m.nv)?);
         let (xi, zeta) = (xi.as_slice()?, zeta.as_slice()?);
         let a = native(py, || {
             let mut d = self.data();
@@ -251,7 +251,7 @@ impl PyModel {
     /// `B(xi)`, (nv, n_thrusters), with `tau = B u`.
     fn thruster_matrix<'py>(&self, py: Python<'py>, xi: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let m = &*self.model;
-        let xi = vec_arg(xi, "xi", m.nq)?;
+        let xi = xi_arg(xi, m.nq)?;
         let xi = xi.as_slice()?;
         let B = native(py, || {
             let mut d = self.data();
@@ -280,7 +280,7 @@ impl PyModel {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(PyValueError::new_err(format!("dt: must be positive and finite, got {dt}")));
         }
-        let (xi, zeta, tau) = (vec_arg(xi, "xi", m.nq)?, vec_arg(zeta, "zeta", m.nv)?, vec_arg(tau, "tau", m.nv)?);
+        let (xi, zeta, tau) = (xi_arg(xi, m.nq)?, vec_arg(zeta, "zeta", m.nv)?, vec_arg(tau, "tau", m.nv)?);
         let (mut x, mut z) = (xi.as_slice()?.to_vec(), zeta.as_slice()?.to_vec());
         let tau = tau.as_slice()?;
         native(py, || alg::step(m, &mut self.data(), &mut x, &mut z, tau, dt, method))?.map_err(to_pyerr)?;
@@ -291,7 +291,7 @@ impl PyModel {
 impl PyModel {
     fn bias_terms<'py>(&self, py: Python<'py>, xi: &Bound<'py, PyAny>, zeta: &Bound<'py, PyAny>, terms: Terms) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let m = &*self.model;
-        let (xi, zeta) = (vec_arg(xi, "xi", m.nq)?, vec_arg(zeta, "zeta", m.nv)?);
+        let (xi, zeta) = (xi_arg(xi, m.nq)?, vec_arg(zeta, "zeta", m.nv)?);
         let (xi, zeta) = (xi.as_slice()?, zeta.as_slice()?);
         let out = native(py, || {
             let mut d = self.data();

@@ -137,7 +137,7 @@ impl PySimulator {
         }
         let laws = laws_py.iter().enumerate().map(|(i, l)| law(l, dims[i], i)).collect::<PyResult<Vec<_>>>()?;
         let refs = refs_py.iter().enumerate().map(|(i, r)| reference(r, i)).collect::<PyResult<Vec<_>>>()?;
-        let xi0 = vec_arg(xi0, "xi0", pm.nq)?.as_slice()?.to_vec();
+        let xi0 = super::convert::xi_arg(xi0, pm.nq)?.as_slice()?.to_vec();
         let zeta0 = vec_arg(zeta0, "zeta0", pm.nv)?.as_slice()?.to_vec();
         let n_steps = (t_final / dt).round() as usize;
         let st = SimState::new(pm, c.model.clone(), c.ctrl.clone(), laws, refs, xi0, zeta0, dt, n_steps, method).map_err(to_pyerr)?;

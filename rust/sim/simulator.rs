@@ -125,7 +125,8 @@ impl SimState {
             v: laws.iter().zip(&dims).map(|(l, &d)| if l.state().is_some() { vec![0.0; n_steps * d] } else { vec![] }).collect(),
             rank: dims.iter().map(|_| vec![0; n_steps]).collect(),
         };
-        let cd = ctrl.data(&estimate);
+        let mut cd = ctrl.data(&estimate);
+        cd.form_projectors = false;
         Ok(SimState {
             pdata: Data::new(&plant),
             edata: Data::new(&estimate),

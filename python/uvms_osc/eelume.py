@@ -1,0 +1,198 @@
+"""The Eelume articulated intervention AUV: the seed's simulated vehicle as a model spec.
+
+Where each number comes from:
+
+- **Coefficients** ``C_A, C_d1, C_d4, C_dC, C_dL, alpha, beta, gamma``: the seed's Table 1
+  (``NOMINAL`` = the controller's model, ``PERTURBED`` = the simulated plant); eelume.md,
+  "The coefficients: the seed's Table 1".
+- **Geometry and mass** (9 cylinders of radius 0.085 m, lengths and displaced volumes per
+  link, ``m = rho V``, CoB ``(l/2, 0, 0)``, CoG ``(l/2, 0, r/2)``, inertia of the uniform
+  solid cylinder about the CoG): eelume.md, "Links, tail to head".
+- **Joints** at ``(l_{k-1}, 0, 0)`` in the parent, axis z for odd k and y for even k:
+  eelume.md, "Joints".
+- **Added mass** by slender-body strip theory, ``k = C_A rho pi r^2``: eelume.md,
+  "Added mass, per link".
+- **Damping** ``slender_cylinder`` (nonlinear surge/roll/crossflow plus linear part):
+  eelume.md, "Damping, per link".
+- **End-effector** at ``(0.37, 0, 0)`` on the head and the **7 thrusters**: eelume.md,
+  "Frames and units" and "Thrusters: 7, each a unit force along its direction".
+- **Initial S-shape** ``THETA0``: the seed's Sec. 5; eelume.md, "Joints".
+- Gravity ``[0, 0, 9.81]`` (NED, z down) and water density 1000 kg/m^3: eelume.md.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "Parameters",
+    "NOMINAL",
+    "PERTURBED",
+    "RADIUS",
+    "RHO",
+    "GRAVITY",
+    "LINK_NAMES",
+    "LENGTHS",
+    "VOLUMES",
+    "THRUSTERS",
+    "END_EFFECTOR_XYZ",
+    "THETA0",
+    "spec",
+    "model",
+    "reference_model",
+    "initial_state",
+    "added_mass",
+]
+
+
+@dataclass(frozen=True)
+class Parameters:
+    """The hydrodynamic coefficients of the seed's Table 1."""
+
+    C_A: float  #: cross-section added-mass coefficient
+    C_d1: float  #: nonlinear drag coefficient, surge
+    C_d4: float  #: nonlinear drag coefficient, roll
+    C_dC: float  #: nonlinear crossflow drag coefficient
+    C_dL: float  #: linear cross drag coefficient
+    alpha: float  #: added-mass ratio, surge
+    beta: float  #: linear drag parameter, surge
+    gamma: float  #: linear drag parameter, roll
+
+
+#: Table 1, "Nominal": the controller's model.
+NOMINAL = Parameters(C_A=1.0, C_d1=0.2, C_d4=0.1, C_dC=0.5, C_dL=0.1, alpha=0.2, beta=0.1, gamma=0.1)
+#: Table 1, "Perturbed": the simulated plant.
+PERTURBED = Parameters(C_A=3.0, C_d1=0.6, C_d4=0.7, C_dC=0.1, C_dL=0.8, alpha=0.5, beta=0.5, gamma=0.7)
+
+RADIUS = 0.085  #: m, every link (eelume.md)
+RHO = 1000.0  #: kg/m^3, water
+GRAVITY = (0.0, 0.0, 9.81)  #: m/s^2, NED
+
+#: Links tail to head (eelume.md, "Links, tail to head"); link 0 is the base.
+LINK_NAMES = (
+    "base",
+    "coupling_1",
+    "double_back",
+    "coupling_2",
+    "centre",
+    "coupling_3",
+    "double_front",
+    "coupling_4",
+    "head",
+)
+LENGTHS = (0.62, 0.104, 0.584, 0.104, 0.726, 0.104, 0.584, 0.104, 0.37)  #: m
+VOLUMES = (0.0143, 0.006, 0.0127, 0.006, 0.0098, 0.006, 0.0127, 0.006, 0.0078)  #: m^3
+
+#: (link index, position in the link frame, direction in the link frame), eelume.md.
+THRUSTERS = (
+    (2, (0.237, 0.0, 0.0), (0.0, 0.0, 1.0)),
+    (2, (0.347, 0.0, 0.0), (0.0, 1.0, 0.0)),
+    (4, (0.278, -0.1, 0.0), (1.0, 0.0, 0.0)),
+    (4, (0.278, 0.1, 0.0), (1.0, 0.0, 0.0)),
+    (4, (0.488, 0.0, 0.0), (0.0, 0.0, 1.0)),
+    (6, (0.237, 0.0, 0.0), (0.0, 1.0, 0.0)),
+    (6, (0.347, 0.0, 0.0), (0.0, 0.0, 1.0)),
+)
+
+#: The head's front tip, in link 8 (eelume.md, "Frames and units").
+END_EFFECTOR_XYZ = (0.37, 0.0, 0.0)
+
+#: The seed's initial S-shape (Sec. 5): the pitch joints bent.
+THETA0 = np.array([0.0, np.pi / 3, 0.0, np.pi / 3, 0.0, -np.pi / 3, 0.0, -np.pi / 3])
+
+
+def added_mass(length: float, params: Parameters = NOMINAL, radius: float = RADIUS, rho: float = RHO):
+    """Strip-theory added mass of one link, 6x6, about its tail end (eelume.md).
+
+    With ``k = C_A rho pi r^2`` (1-based indices, ``[u v w p q r]``):
+    ``M_A(1,1) = k alpha l``, ``M_A(2,2) = M_A(3,3) = k l``, ``M_A(5,5) = M_A(6,6) = k l^3/3``,
+    ``M_A(2,6) = M_A(6,2) = +k l^2/2``, ``M_A(3,5) = M_A(5,3) = -k l^2/2``, no roll term.
+    """
+    k = params.C_A * rho * np.pi * radius**2
+    l = length
+    M_A = np.zeros((6, 6))
+    M_A[0, 0] = k * params.alpha * l
+    M_A[1, 1] = M_A[2, 2] = k * l
+    M_A[4, 4] = M_A[5, 5] = k * l**3 / 3.0
+    M_A[1, 5] = M_A[5, 1] = k * l**2 / 2.0
+    M_A[2, 4] = M_A[4, 2] = -k * l**2 / 2.0
+    return M_A
+
+
+def spec(params: Parameters = NOMINAL, segments: int = 10) -> dict:
+    """The api.md schema dict of the Eelume vehicle with the given coefficients."""
+    r = RADIUS
+    links = []
+    for i, (name, l, V) in enumerate(zip(LINK_NAMES, LENGTHS, VOLUMES)):
+        m = RHO * V  # neutrally buoyant
+        I_g = m * np.diag([r**2 / 2.0, (3 * r**2 + l**2) / 12.0, (3 * r**2 + l**2) / 12.0])
+        if i == 0:
+            parent, joint = None, None
+        else:
+            # Joint k joins link k-1 to link k, at the tail of link k; z (yaw) for odd k,
+            # y (pitch) for even k.
+            parent = LINK_NAMES[i - 1]
+            axis = [0.0, 0.0, 1.0] if i % 2 == 1 else [0.0, 1.0, 0.0]
+            joint = {"axis": axis, "xyz": [LENGTHS[i - 1], 0.0, 0.0], "rpy": [0.0, 0.0, 0.0]}
+        links.append(
+            {
+                "name": name,
+                "parent": parent,
+                "joint": joint,
+                "mass": m,
+                "com": [l / 2.0, 0.0, r / 2.0],
+                "inertia": I_g.tolist(),
+                "volume": V,
+                "cob": [l / 2.0, 0.0, 0.0],
+                "added_mass": added_mass(l, params).tolist(),
+                "damping": {
+                    "kind": "slender_cylinder",
+                    "radius": r,
+                    "length": l,
+                    "C_d1": params.C_d1,
+                    "C_d4": params.C_d4,
+                    "C_dC": params.C_dC,
+                    "C_dL": params.C_dL,
+                    "beta": params.beta,
+                    "gamma": params.gamma,
+                    "segments": int(segments),
+                },
+            }
+        )
+    return {
+        "gravity": list(GRAVITY),
+        "fluid_density": RHO,
+        "links": links,
+        "frames": [
+            {"name": "end_effector", "link": "head", "xyz": list(END_EFFECTOR_XYZ), "rpy": [0.0, 0.0, 0.0]}
+        ],
+        "thrusters": [
+            {"link": LINK_NAMES[i], "xyz": list(p), "direction": list(d)} for i, p, d in THRUSTERS
+        ],
+    }
+
+
+def model(params: Parameters = NOMINAL, segments: int = 10, backend: str = "core"):
+    """The Eelume vehicle as a ``uvms_osc.Model`` (``backend="core"``, the Rust core) or as
+    the NumPy ``uvms_osc.reference.Model`` (``backend="reference"``)."""
+    if backend == "core":
+        from ._core import Model  # lazily, so this module imports before the build
+    elif backend == "reference":
+        from .reference import Model
+    else:
+        raise ValueError(f"backend: expected 'core' or 'reference', got {backend!r}")
+    return Model.from_dict(spec(params, segments))
+
+
+def reference_model(params: Parameters = NOMINAL, segments: int = 10):
+    """The Eelume vehicle as the NumPy reference model."""
+    return model(params, segments, backend="reference")
+
+
+def initial_state() -> tuple[np.ndarray, np.ndarray]:
+    """``(xi0, zeta0)``: base at the origin, identity attitude, the S-shape, at rest."""
+    xi0 = np.concatenate([np.zeros(3), [1.0, 0.0, 0.0, 0.0], THETA0])
+    zeta0 = np.zeros(6 + len(THETA0))
+    return xi0, zeta0

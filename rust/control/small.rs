@@ -1,0 +1,75 @@
+//! Small dense kernels on column-major `DMatrix` storage, for the task-space products of
+//! the controller (sizes 3..14). They skip exact zeros of the right operand, which makes the
+//! structurally sparse task Jacobians (a base task touches 6 columns, the joint task one
+//! per row) cheap, and they never allocate.
+use nalgebra::{DMatrix, DVector};
+
+/// `out = alpha a b + beta out`.
+#[inline]
+pub fn gemm(out: &mut DMatrix<f64>, alpha: f64, a: &DMatrix<f64>, b: &DMatrix<f64>, beta: f64) {
+    let (m, k) = a.shape();
+    let n = b.ncols();
+    debug_assert_eq!(b.nrows(), k);
+    debug_assert_eq!(out.shape(), (m, n));
+    let A = a.as_slice();
+    let B = b.as_slice();
+    let O = out.as_mut_slice();
+    for j in 0..n {
+        let oc = &mut O[j * m..(j + 1) * m];
+        if beta == 0.0 {
+            oc.fill(0.0);
+        } else if beta != 1.0 {
+            oc.iter_mut().for_each(|x| *x *= beta);
+        }
+        let bc = &B[j * k..(j + 1) * k];
+        for (p, &bv) in bc.iter().enumerate() {
+            if bv == 0.0 {
+                continue;
+            }
+            let s = alpha * bv;
+            let ac = &A[p * m..(p + 1) * m];
+            for (o, &x) in oc.iter_mut().zip(ac) {
+                *o += s * x;
+            }
+        }
+    }
+}
+
+/// `out = a^T b` (column dots).
+#[inline]
+pub fn gemm_tn(out: &mut DMatrix<f64>, a: &DMatrix<f64>, b: &DMatrix<f64>) {
+    let (k, m) = a.shape();
+    let n = b.ncols();
+    debug_assert_eq!(b.nrows(), k);
+    let A = a.as_slice();
+    let B = b.as_slice();
+    for j in 0..n {
+        let bc = &B[j * k..(j + 1) * k];
+        for i in 0..m {
+            let ac = &A[i * k..(i + 1) * k];
+            out[(i, j)] = ac.iter().zip(bc).map(|(x, y)| x * y).sum();
+        }
+    }
+}
+
+/// `y = alpha a x + beta y`.
+#[inline]
+pub fn gemv(y: &mut DVector<f64>, alpha: f64, a: &DMatrix<f64>, x: &DVector<f64>, beta: f64) {
+    let (m, k) = a.shape();
+    let A = a.as_slice();
+    let Y = y.as_mut_slice();
+    if beta == 0.0 {
+        Y.fill(0.0);
+    } else if beta != 1.0 {
+        Y.iter_mut().for_each(|v| *v *= beta);
+    }
+    for (p, &xv) in x.iter().enumerate().take(k) {
+        if xv == 0.0 {
+            continue;
+        }
+        let s = alpha * xv;
+        for (o, &v) in Y.iter_mut().zip(&A[p * m..(p + 1) * m]) {
+            *o += s * v;
+        }
+    }
+}
