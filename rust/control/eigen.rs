@@ -9,56 +9,62 @@ use nalgebra::{DMatrix, DVector};
 pub fn jacobi_eigen(a: &mut DMatrix<f64>, v: &mut DMatrix<f64>, w: &mut DVector<f64>) {
     let n = a.nrows();
     v.fill_with_identity();
-    let scale: f64 = (0..n).map(|i| a[(i, i)].abs()).fold(0.0, f64::max).max(f64::MIN_POSITIVE);
+    let A = a.as_mut_slice(); // column-major: A[r + n c]
+    let V = v.as_mut_slice();
+    let fro2: f64 = A.iter().map(|x| x * x).sum();
+    // Stop when the off-diagonal mass is below (1e-16 |A|_F)^2: further rotations change
+    // the eigenvalues by less than rounding.
+    let tol2 = fro2 * 1e-32;
     for _sweep in 0..64 {
         let mut off = 0.0;
-        for p in 0..n {
-            for q in (p + 1)..n {
-                off += a[(p, q)] * a[(p, q)];
+        for q in 1..n {
+            for p in 0..q {
+                off += A[p + n * q] * A[p + n * q];
             }
         }
-        if off.sqrt() <= 1e-17 * scale {
+        if off <= tol2 || off == 0.0 {
             break;
         }
-        for p in 0..n {
-            for q in (p + 1)..n {
-                let apq = a[(p, q)];
-                if apq == 0.0 {
+        for q in 1..n {
+            for p in 0..q {
+                let apq = A[p + n * q];
+                if apq * apq <= tol2 * 1e-4 {
                     continue;
                 }
-                let app = a[(p, p)];
-                let aqq = a[(q, q)];
+                let app = A[p + n * p];
+                let aqq = A[q + n * q];
                 // Rotation that annihilates a[p][q] (Golub & Van Loan, Alg. 8.5.1).
                 let theta = (aqq - app) / (2.0 * apq);
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let t = if theta == 0.0 { 1.0 } else { t };
+                let t = if theta == 0.0 { 1.0 } else { theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt()) };
                 let c = 1.0 / (t * t + 1.0).sqrt();
                 let s = t * c;
+                // columns p and q
                 for k in 0..n {
-                    let akp = a[(k, p)];
-                    let akq = a[(k, q)];
-                    a[(k, p)] = c * akp - s * akq;
-                    a[(k, q)] = s * akp + c * akq;
+                    let akp = A[k + n * p];
+                    let akq = A[k + n * q];
+                    A[k + n * p] = c * akp - s * akq;
+                    A[k + n * q] = s * akp + c * akq;
                 }
+                // rows p and q
                 for k in 0..n {
-                    let apk = a[(p, k)];
-                    let aqk = a[(q, k)];
-                    a[(p, k)] = c * apk - s * aqk;
-                    a[(q, k)] = s * apk + c * aqk;
+                    let apk = A[p + n * k];
+                    let aqk = A[q + n * k];
+                    A[p + n * k] = c * apk - s * aqk;
+                    A[q + n * k] = s * apk + c * aqk;
                 }
-                a[(p, q)] = 0.0;
-                a[(q, p)] = 0.0;
+                A[p + n * q] = 0.0;
+                A[q + n * p] = 0.0;
                 for k in 0..n {
-                    let vkp = v[(k, p)];
-                    let vkq = v[(k, q)];
-                    v[(k, p)] = c * vkp - s * vkq;
-                    v[(k, q)] = s * vkp + c * vkq;
+                    let vkp = V[k + n * p];
+                    let vkq = V[k + n * q];
+                    V[k + n * p] = c * vkp - s * vkq;
+                    V[k + n * q] = s * vkp + c * vkq;
                 }
             }
         }
     }
     for i in 0..n {
-        w[i] = a[(i, i)];
+        w[i] = A[i + n * i];
     }
 }
 

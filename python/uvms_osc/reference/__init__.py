@@ -16,3 +16,7 @@ __all__ = [
     "rk4_step",
     "euler_exp_step",
 ]
+
+from .controller import DEFAULT_RANK_THRESHOLD, TaskPriorityController  # noqa: E402  (control layer)
+
+__all__ += ["TaskPriorityController", "DEFAULT_RANK_THRESHOLD"]

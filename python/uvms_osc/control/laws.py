@@ -1,0 +1,192 @@
+"""Task-level control laws: the desired task acceleration ``a_i`` (eqs. 23-28).
+
+A law implements :class:`TaskLaw`. Once per simulation step the simulator calls
+
+1. :meth:`TaskLaw.command` with the task error, its rate and the feedforward
+   ``x_ddot_d``, at the state at the *start* of the step, and feeds the returned ``a_i``
+   to the controller;
+2. :meth:`TaskLaw.advance` with the step and the task's controllable basis (the kept
+   eigenvectors of ``Phi_i``, from the controller), so a stateful law can integrate.
+
+So an internal state (the GSTA's ``v``) is used at its start-of-step value and advanced
+by explicit Euler, the same scheme as the plant integration of the paper (ODE1).
+
+Gains are diagonal: give a scalar (the same for every coordinate) or a vector with one
+entry per coordinate. A square 2-D array is accepted if it is diagonal.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["TaskLaw", "PD", "GSTA", "sgn", "sig"]
+
+
+def _diag_gain(g, name: str) -> np.ndarray:
+    a = np.array(g, dtype=float)
+    if a.ndim == 2:
+        if a.shape[0] != a.shape[1] or np.any(a - np.diag(np.diag(a))):
+            raise ValueError(f"{name}: a matrix gain must be square and diagonal")
+        a = np.diag(a).copy()
+    if a.ndim > 1 or not np.all(np.isfinite(a)):
+        raise ValueError(f"{name}: expected a finite scalar, vector or diagonal matrix")
+    return a
+
+
+def _check_size(g: np.ndarray, dim: int, name: str):
+    if g.ndim == 1 and g.size != dim:
+        raise ValueError(f"{name}: has {g.size} entries, the task has dimension {dim}")
+
+
+def sgn(s: np.ndarray, eps: float) -> np.ndarray:
+    """Smooth sign ``tanh(s / eps)`` (the paper's chattering attenuation, Sec. 5)."""
+    return np.tanh(s / eps)
+
+
+def sig(s: np.ndarray, eps: float) -> np.ndarray:
+    """``[s]^(1/2) = sqrt(|s|) sgn(s)``, with the smooth ``sgn``."""
+    return np.sqrt(np.abs(s)) * sgn(s, eps)
+
+
+class TaskLaw:
+    """Interface of a task law. Subclass it and override :meth:`command`.
+
+    ``command(t, error, error_rate, x_ddot_d) -> a`` returns the desired task
+    acceleration (dim,). ``advance(dt, controllable_basis)`` moves internal state one
+    step; ``controllable_basis`` is ``(dim, m_i)`` with orthonormal columns (or ``None``
+    for "all directions"). ``reset()`` returns to the initial state.
+    """
+
+    def reset(self) -> None:
+        pass
+
+    def command(self, t: float, error, error_rate, x_ddot_d) -> np.ndarray:
+        raise NotImplementedError
+
+    def advance(self, dt: float, controllable_basis=None) -> None:
+        pass
+
+    def parameters(self) -> dict:
+        """A JSON-friendly description (for result metadata)."""
+        return {"law": type(self).__name__}
+
+
+class PD(TaskLaw):
+    """Eq. (23): ``a = x_ddot_d - K_D x_tilde_dot - K_P x_tilde`` (diagonal gains).
+
+    The paper's damping-only joint task is ``PD(kp=0, kd=10)`` with a zero joint-rate
+    reference: ``a_3 = -10 theta_dot``.
+    """
+
+    def __init__(self, kp, kd):
+        self.kp = _diag_gain(kp, "kp")
+        self.kd = _diag_gain(kd, "kd")
+
+    def command(self, t, error, error_rate, x_ddot_d):
+        _check_size(self.kp, len(error), "kp")
+        _check_size(self.kd, len(error), "kd")
+        return x_ddot_d - self.kd * error_rate - self.kp * error
+
+    def parameters(self):
+        return {"law": "PD", "kp": np.atleast_1d(self.kp).tolist(), "kd": np.atleast_1d(self.kd).tolist()}
+
+
+class GSTA(TaskLaw):
+    """Generalized super-twisting algorithm per task coordinate (eqs. 24-28).
+
+        sigma = x_tilde_dot + Omega x_tilde                                  (26)
+        a     = -A phi1(sigma) + v + x_ddot_d - Omega x_tilde_dot            (28)
+        v_dot = -B phi2(sigma)
+        phi1(s) = [s]^(1/2) + L s,   phi2(s) = 1/2 sgn(s) + 3/2 L [s]^(1/2) + L^2 s   (25)
+
+    with ``sgn(s) = tanh(s / eps)`` and ``[s]^(1/2) = sqrt|s| sgn(s)``. ``A``, ``B``,
+    ``Omega`` are diagonal (scalar or vector), ``L`` a scalar or vector.
+
+    **Windup (eelume.md pitfall).** When the task loses rank (``m_i < dim``), the
+    directions outside its controllable basis ``U_k`` receive no force (``Lambda_i`` is
+    zero there), so integrating ``v`` along them only winds it up. :meth:`advance`
+    therefore integrates ``v += dt * P v_dot`` with ``P = U_k U_k^T``: ``v`` is frozen at
+    its last value in the uncontrollable directions (kept, not reset, so tracking resumes
+    from where it was if the direction becomes controllable again). The frozen directions
+    of the last step are :attr:`frozen_directions`.
+
+    Attributes after :meth:`command`: :attr:`sigma` (sliding variable), :attr:`v`
+    (integrator state, before the step's advance), :attr:`v_dot`.
+    """
+
+    def __init__(self, A=1.0, B=1.0, L=1.0, Omega=1.0, eps=0.01, v0=None):
+        self.A = _diag_gain(A, "A")
+        self.B = _diag_gain(B, "B")
+        self.L = _diag_gain(L, "L")
+        self.Omega = _diag_gain(Omega, "Omega")
+        if not eps > 0.0:
+            raise ValueError("eps: must be positive")
+        self.eps = float(eps)
+        self._v0 = None if v0 is None else np.array(v0, dtype=float).reshape(-1)
+        self.reset()
+
+    def reset(self):
+        self.v = None if self._v0 is None else self._v0.copy()
+        self.sigma = None
+        self.v_dot = None
+        self._frozen = None
+
+    def _ensure_state(self, dim):
+        if self.v is None:
+            self.v = np.zeros(dim)
+        elif self.v.size != dim:
+            raise ValueError(f"GSTA: state has {self.v.size} entries, the task has dimension {dim}")
+        for g, name in ((self.A, "A"), (self.B, "B"), (self.L, "L"), (self.Omega, "Omega")):
+            _check_size(g, dim, name)
+
+    def phi1(self, s):
+        return sig(s, self.eps) + self.L * s
+
+    def phi2(self, s):
+        return 0.5 * sgn(s, self.eps) + 1.5 * self.L * sig(s, self.eps) + self.L * self.L * s
+
+    def command(self, t, error, error_rate, x_ddot_d):
+        error = np.asarray(error, dtype=float)
+        error_rate = np.asarray(error_rate, dtype=float)
+        self._ensure_state(error.size)
+        s = error_rate + self.Omega * error  # (26)
+        self.sigma = s
+        self.v_dot = -self.B * self.phi2(s)  # (28), integrator
+        x_ddot_r = x_ddot_d - self.Omega * error_rate
+        return -self.A * self.phi1(s) + self.v + x_ddot_r  # (28)
+
+    def advance(self, dt, controllable_basis=None):
+        if self.v_dot is None:
+            raise RuntimeError("GSTA.advance called before command")
+        if controllable_basis is None:
+            self.v = self.v + dt * self.v_dot
+            self._frozen = np.zeros((self.v.size, 0))
+            return
+        U = np.asarray(controllable_basis, dtype=float).reshape(self.v.size, -1)
+        self.v = self.v + dt * (U @ (U.T @ self.v_dot))  # v += dt P v_dot, P = U U^T
+        self._frozen = U
+
+    @property
+    def frozen_directions(self) -> np.ndarray:
+        """``(dim, dim - m_i)`` orthonormal basis of the directions frozen at the last step."""
+        if self._frozen is None:
+            dim = 0 if self.v is None else self.v.size
+            return np.zeros((dim, 0))
+        U = self._frozen
+        dim = U.shape[0]
+        if U.shape[1] == dim:
+            return np.zeros((dim, 0))
+        if U.shape[1] == 0:
+            return np.eye(dim)
+        w, V = np.linalg.eigh(np.eye(dim) - U @ U.T)
+        return V[:, w > 0.5]
+
+    def parameters(self):
+        return {
+            "law": "GSTA",
+            "A": np.atleast_1d(self.A).tolist(),
+            "B": np.atleast_1d(self.B).tolist(),
+            "L": np.atleast_1d(self.L).tolist(),
+            "Omega": np.atleast_1d(self.Omega).tolist(),
+            "eps": self.eps,
+            "windup": "v frozen outside the controllable basis (v += dt U U^T v_dot)",
+        }

@@ -1,0 +1,45 @@
+"""The result of one controller evaluation, shared by the NumPy and the Rust controllers."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["ControlOutput"]
+
+
+@dataclass
+class ControlOutput:
+    """What ``TaskPriorityController.compute`` returns (eqs. 9-18, estimated model).
+
+    Attributes
+    ----------
+    tau : (nv,) generalized force ``tau = sum_i N_i tau_i + n`` (eq. 18).
+    task_torques : list of (nv,) ``tau_i`` (eq. 17), before projection by ``N_i``.
+    projectors : list of (nv, nv) ``N_i`` (eq. 9); ``N_1 = I``.
+    task_inertias : list of (dim_i, dim_i) ``Lambda_i`` (eq. 11), inverted on the kept
+        eigen-directions only.
+    ranks : list of int ``m_i``, the number of kept eigenvalues of ``Phi_i``.
+    controllable_bases : list of (dim_i, m_i) orthonormal kept eigenvectors of
+        ``Phi_i = J_i M^-1 N_i J_i^T``, ordered by decreasing eigenvalue. Eigenvectors are
+        defined up to sign (and rotation within repeated eigenvalues); compare
+        ``U U^T`` across implementations, not ``U``.
+    eigenvalues : list of (dim_i,) all eigenvalues of ``Phi_i``, decreasing (optional;
+        ``None`` if an implementation does not report them).
+    """
+
+    tau: np.ndarray
+    task_torques: list
+    projectors: list
+    task_inertias: list
+    ranks: list
+    controllable_bases: list
+    eigenvalues: list | None = field(default=None)
+
+    @property
+    def n_tasks(self) -> int:
+        return len(self.task_torques)
+
+    def projected_torques(self) -> list:
+        """``N_i tau_i`` for every task (the summands of eq. 18 without ``n``)."""
+        return [N @ t for N, t in zip(self.projectors, self.task_torques)]

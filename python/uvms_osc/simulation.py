@@ -1,0 +1,327 @@
+"""Closed-loop simulation: task laws -> controller (estimate) -> plant (truth).
+
+One step, as ``docs/design.md`` fixes it:
+
+1. references at ``t``; task errors and rates at the state at the start of the step;
+2. ``a_i`` from the laws; ``controller.compute(xi, zeta, [a_i])``;
+3. laws ``advance(dt, controllable_bases[i])``;
+4. the plant integrates ``(xi, zeta)`` under ``tau`` over ``dt``: ``plant.step(xi, zeta, tau,
+   dt, integrator)`` if the plant has one, else :func:`uvms_osc.integrators.step` (which
+   calls ``plant.forward_dynamics``).
+
+Task errors are computed with the controller's model (``controller.model`` if it has one,
+otherwise the plant): the state ``(xi, zeta)`` is measured, the task coordinates follow
+from the kinematics, which the estimate knows exactly.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import os
+import subprocess
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import integrators
+from .trajectories import evaluate
+
+__all__ = ["simulate", "SimulationResult", "TaskRecord", "package_version", "git_commit"]
+
+
+@dataclass
+class TaskRecord:
+    """Time series of one task, one row per simulation step (the state at its start)."""
+
+    name: str
+    dim: int
+    reference: np.ndarray  # (K, value_dim) desired task coordinates (``task.reference_value``)
+    value: np.ndarray  # (K, value_dim) actual task coordinates (``task.value``)
+    error: np.ndarray  # (K, dim)
+    error_rate: np.ndarray  # (K, dim)
+    acceleration: np.ndarray  # (K, dim) the law's a_i
+    rank: np.ndarray  # (K,) m_i
+    sigma: np.ndarray | None = None  # (K, dim) GSTA sliding variable
+    v: np.ndarray | None = None  # (K, dim) GSTA integrator state (before the step's advance)
+    diagnostics: dict | None = None  # from uvms_osc.diagnostics.record_diagnostics
+
+
+@dataclass
+class SimulationResult:
+    """Arrays over time: ``t`` (K,), ``xi`` (K, nq), ``zeta`` (K, nv), ``tau`` (K, nv).
+
+    Row ``k`` is the state at ``t[k] = k dt`` and the force applied over ``[t_k, t_k + dt]``.
+    ``xi_final``/``zeta_final`` is the state after the last step. ``tasks`` holds one
+    :class:`TaskRecord` per task. ``status`` is ``"ok"`` or says where the run stopped.
+    """
+
+    t: np.ndarray
+    xi: np.ndarray
+    zeta: np.ndarray
+    tau: np.ndarray
+    tasks: list
+    xi_final: np.ndarray
+    zeta_final: np.ndarray
+    metadata: dict = field(default_factory=dict)
+    status: str = "ok"
+
+    def task(self, key) -> TaskRecord:
+        """A task record by index or by name."""
+        if isinstance(key, int):
+            return self.tasks[key]
+        for rec in self.tasks:
+            if rec.name == key:
+                return rec
+        raise KeyError(f"no task named {key!r}; have {[r.name for r in self.tasks]}")
+
+    # ------------------------------------------------------------------ persistence
+    def _arrays(self) -> dict:
+        arrays = {"t": self.t, "xi": self.xi, "zeta": self.zeta, "tau": self.tau,
+                  "xi_final": self.xi_final, "zeta_final": self.zeta_final}
+        for i, rec in enumerate(self.tasks):
+            for name in ("reference", "value", "error", "error_rate", "acceleration", "rank", "sigma", "v"):
+                a = getattr(rec, name)
+                if a is not None:
+                    arrays[f"task{i}_{name}"] = a
+            for name, a in (rec.diagnostics or {}).items():
+                arrays[f"task{i}_diag_{name}"] = a
+        return arrays
+
+    def save(self, dir_or_prefix: str) -> dict:
+        """Write ``<prefix>.npz`` (arrays), ``<prefix>.json`` (metadata) and ``<prefix>.csv``
+        (per task and coordinate: RMS, max |.| and final error).
+
+        If ``dir_or_prefix`` is an existing directory or ends with a path separator, the
+        files are ``simulation.*`` inside it. Returns the paths written.
+        """
+        path = os.fspath(dir_or_prefix)
+        if path.endswith(os.sep) or os.path.isdir(path):
+            os.makedirs(path, exist_ok=True)
+            prefix = os.path.join(path, "simulation")
+        else:
+            parent = os.path.dirname(path)
+            if parent:
+                os.makedirs(parent, exist_ok=True)
+            prefix = path
+        np.savez_compressed(prefix + ".npz", **self._arrays())
+        meta = dict(self.metadata)
+        meta.update({
+            "status": self.status,
+            "n_steps": int(self.t.size),
+            "tasks": [{"index": i, "name": r.name, "dim": r.dim} for i, r in enumerate(self.tasks)],
+            "package_version": package_version(),
+            "git_commit": git_commit(),
+        })
+        with open(prefix + ".json", "w") as f:
+            json.dump(_jsonable(meta), f, indent=2, sort_keys=True)
+        with open(prefix + ".csv", "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["task", "name", "coordinate", "rms_error", "max_abs_error", "final_error",
+                        "min_rank", "max_rank"])
+            for i, rec in enumerate(self.tasks):
+                e = rec.error
+                for c in range(rec.dim):
+                    col = e[:, c] if e.shape[0] else np.zeros(0)
+                    w.writerow([
+                        i, rec.name, c,
+                        f"{np.sqrt(np.mean(col ** 2)):.6e}" if col.size else "nan",
+                        f"{np.max(np.abs(col)):.6e}" if col.size else "nan",
+                        f"{col[-1]:.6e}" if col.size else "nan",
+                        int(rec.rank.min()) if rec.rank.size else -1,
+                        int(rec.rank.max()) if rec.rank.size else -1,
+                    ])
+        return {"npz": prefix + ".npz", "json": prefix + ".json", "csv": prefix + ".csv"}
+
+    @classmethod
+    def load(cls, prefix: str) -> "SimulationResult":
+        """Read what :meth:`save` wrote (``prefix`` without extension, or its directory)."""
+        path = os.fspath(prefix)
+        if os.path.isdir(path):
+            path = os.path.join(path, "simulation")
+        with np.load(path + ".npz") as z:
+            data = {k: z[k] for k in z.files}
+        with open(path + ".json") as f:
+            meta = json.load(f)
+        tasks = []
+        for info in meta.pop("tasks"):
+            i = info["index"]
+            g = lambda name: data.get(f"task{i}_{name}")  # noqa: E731
+            diag = {k[len(f"task{i}_diag_"):]: v for k, v in data.items() if k.startswith(f"task{i}_diag_")}
+            tasks.append(TaskRecord(
+                name=info["name"], dim=info["dim"], reference=g("reference"), value=g("value"),
+                error=g("error"), error_rate=g("error_rate"), acceleration=g("acceleration"),
+                rank=g("rank"), sigma=g("sigma"), v=g("v"), diagnostics=diag or None,
+            ))
+        status = meta.pop("status", "ok")
+        return cls(t=data["t"], xi=data["xi"], zeta=data["zeta"], tau=data["tau"], tasks=tasks,
+                   xi_final=data["xi_final"], zeta_final=data["zeta_final"], metadata=meta,
+                   status=status)
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    if isinstance(x, (str, int, float, bool)) or x is None:
+        return x
+    return repr(x)
+
+
+def package_version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("uvms-osc")
+    except Exception:  # not installed (e.g. run from the source tree)
+        return "unknown"
+
+
+def git_commit() -> str | None:
+    """``git rev-parse HEAD`` of the source tree, best effort (``None`` if unavailable)."""
+    try:
+        here = os.path.dirname(os.path.abspath(__file__))
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5)
+        if out.returncode != 0:
+            return None
+        return out.stdout.strip() or None
+    except Exception:
+        return None
+
+
+def simulate(plant, controller, task_laws, references, xi0, zeta0, t_final, dt,
+             integrator="euler", tasks=None, diagnostics=0, progress=None) -> SimulationResult:
+    """Simulate the closed loop for ``round(t_final / dt)`` steps.
+
+    Parameters
+    ----------
+    plant : the true model (``forward_dynamics``; ``step`` used if present).
+    controller : ``compute(xi, zeta, accelerations) -> ControlOutput``.
+    task_laws : one :class:`~uvms_osc.control.TaskLaw` per task (reset at the start).
+    references : one trajectory per task: a callable ``t -> reference`` or a constant
+        reference value.
+    xi0, zeta0 : initial state.
+    integrator : ``"euler"`` (the paper), ``"rk4"`` or ``"euler_exp"``.
+    tasks : the task objects (default ``controller.tasks``), used for errors and logs.
+    diagnostics : if a positive integer ``k``, record the disturbance decomposition of
+        eqs. (21)-(22) every ``k`` steps (:mod:`uvms_osc.diagnostics`).
+    progress : optional callable ``progress(step, n_steps)``.
+    """
+    if integrator not in integrators.INTEGRATORS:
+        raise ValueError(f"integrator: expected one of {integrators.INTEGRATORS}, got {integrator!r}")
+    if not dt > 0.0 or not t_final >= 0.0:
+        raise ValueError("dt must be positive and t_final nonnegative")
+    tasks = list(controller.tasks if tasks is None else tasks)
+    model = getattr(controller, "model", None)
+    if model is None:
+        model = plant
+    tasks = [t.bind(model) for t in tasks]
+    laws = list(task_laws)
+    refs = list(references)
+    if not (len(tasks) == len(laws) == len(refs)):
+        raise ValueError(f"{len(tasks)} tasks, {len(laws)} laws and {len(refs)} references: expected equal numbers")
+    for law in laws:
+        law.reset()
+
+    xi = np.array(xi0, dtype=float)
+    zeta = np.array(zeta0, dtype=float)
+    nq, nv = xi.size, zeta.size
+    K = int(round(t_final / dt))
+    t_arr = np.arange(K) * dt
+    XI = np.empty((K, nq))
+    ZETA = np.empty((K, nv))
+    TAU = np.empty((K, nv))
+
+    ref0 = [evaluate(r, 0.0) for r in refs]
+    recs = []
+    for task, law, r0 in zip(tasks, laws, ref0):
+        vd = np.asarray(task.reference_value(r0)).size
+        gsta = hasattr(law, "sigma") and hasattr(law, "v")
+        recs.append(TaskRecord(
+            name=getattr(task, "name", type(task).__name__), dim=task.dim,
+            reference=np.empty((K, vd)), value=np.empty((K, vd)),
+            error=np.empty((K, task.dim)), error_rate=np.empty((K, task.dim)),
+            acceleration=np.empty((K, task.dim)), rank=np.empty(K, dtype=np.int64),
+            sigma=np.empty((K, task.dim)) if gsta else None,
+            v=np.empty((K, task.dim)) if gsta else None,
+        ))
+
+    diag_steps, diag_rows = [], []
+    if diagnostics:
+        from .diagnostics import decompose
+
+    plant_step = getattr(plant, "step", None)
+    status = "ok"
+    k_done = 0
+    for k in range(K):
+        t = k * dt
+        accelerations = []
+        for i, (task, law, traj) in enumerate(zip(tasks, laws, refs)):
+            ref = evaluate(traj, t)
+            e = task.error(model, xi, ref)
+            e_dot = task.error_rate(model, xi, zeta, ref)
+            a = law.command(t, e, e_dot, task.reference_acceleration(ref))
+            rec = recs[i]
+            rec.reference[k] = task.reference_value(ref)
+            rec.value[k] = task.value(model, xi)
+            rec.error[k] = e
+            rec.error_rate[k] = e_dot
+            rec.acceleration[k] = a
+            if rec.sigma is not None:
+                rec.sigma[k] = law.sigma
+                rec.v[k] = law.v
+            accelerations.append(a)
+        out = controller.compute(xi, zeta, accelerations)
+        for i, law in enumerate(laws):
+            law.advance(dt, out.controllable_bases[i])
+            recs[i].rank[k] = out.ranks[i]
+        tau = np.asarray(out.tau, dtype=float)
+        XI[k], ZETA[k], TAU[k] = xi, zeta, tau
+        if diagnostics and k % int(diagnostics) == 0:
+            diag_steps.append(k)
+            diag_rows.append(decompose(plant, controller, xi, zeta, accelerations, output=out, tasks=tasks))
+        k_done = k + 1
+        if not np.all(np.isfinite(tau)):
+            status = f"non-finite control force at t={t:.4f}"
+            break
+        if plant_step is not None:
+            xi, zeta = plant_step(xi, zeta, tau, dt, integrator)
+            xi, zeta = np.asarray(xi, dtype=float), np.asarray(zeta, dtype=float)
+        else:
+            xi, zeta = integrators.step(plant, xi, zeta, tau, dt, integrator)
+        if not (np.all(np.isfinite(xi)) and np.all(np.isfinite(zeta))):
+            status = f"non-finite state after t={t:.4f}"
+            break
+        if progress is not None:
+            progress(k + 1, K)
+
+    if k_done < K:  # truncated run
+        t_arr, XI, ZETA, TAU = t_arr[:k_done], XI[:k_done], ZETA[:k_done], TAU[:k_done]
+        for rec in recs:
+            for name in ("reference", "value", "error", "error_rate", "acceleration", "rank", "sigma", "v"):
+                a = getattr(rec, name)
+                if a is not None:
+                    setattr(rec, name, a[:k_done])
+    if diag_rows:
+        from .diagnostics import stack_decompositions
+
+        for i, rec in enumerate(recs):
+            rec.diagnostics = stack_decompositions([row[i] for row in diag_rows], np.array(diag_steps) * dt)
+
+    metadata = {
+        "dt": dt,
+        "t_final": t_final,
+        "integrator": integrator,
+        "plant_integration": "plant.step" if plant_step is not None else "uvms_osc.integrators",
+        "laws": [law.parameters() if hasattr(law, "parameters") else {"law": type(law).__name__} for law in laws],
+        "task_specs": [repr(t) for t in tasks],
+        "rank_thresholds": getattr(controller, "rank_thresholds", None),
+        "controller": type(controller).__module__ + "." + type(controller).__name__,
+        "plant": type(plant).__module__ + "." + type(plant).__name__,
+    }
+    return SimulationResult(t=t_arr, xi=XI, zeta=ZETA, tau=TAU, tasks=recs, xi_final=xi,
+                            zeta_final=zeta, metadata=metadata, status=status)

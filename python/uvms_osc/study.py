@@ -1,0 +1,333 @@
+"""Reproduce the seed's simulation study (Sec. 5, Figs. 3-6) on the Eelume vehicle.
+
+The controller uses the nominal model (Table 1, "Nominal"); the plant uses the perturbed
+one, and runs once with the PD law (23) and once with the GSTA (28). The perfect-model
+case (nominal plant) is run as well, as the baseline where ``x_ddot_i = a_i``.
+
+``reproduce(out_dir)`` writes, in ``out_dir``:
+
+- ``summary.json`` — per run and per pose task: RMS / max position error (m) and attitude
+  error (rad) over the whole run and over the samples where ``m_2 = 6``; the time ``m_2``
+  first drops below 6; the amplitude and dominant frequency of the oscillation in the base
+  forces;
+- ``runs/<run>.npz|json|csv`` — the full time series (:meth:`SimulationResult.save`);
+- the figures of :mod:`uvms_osc.plotting`.
+
+Attitude error angle: ``2 asin(|vec(q ⊗ q_d*)|)``, the angle of the error rotation.
+
+Backends: ``"rust"`` (``uvms_osc.eelume.model`` and, if the core has it,
+``uvms_osc.TaskPriorityController``), ``"reference"`` (NumPy model and controller) or
+``"auto"`` (Rust if it imports). Custom ``model_factory(params)`` /
+``controller_factory(model, tasks, rank_threshold=...)`` override either part.
+"""
+from __future__ import annotations
+
+import json
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+from . import eelume
+from .scenarios.eelume_study import STUDY_RANK_THRESHOLD, eelume_study
+from .simulation import SimulationResult, _jsonable, git_commit, package_version, simulate
+
+__all__ = [
+    "RUNS",
+    "resolve_backend",
+    "run_study_case",
+    "summarize",
+    "oscillation",
+    "attitude_angle",
+    "reproduce",
+]
+
+#: run name -> (law, plant parameters name)
+RUNS = {
+    "pd": ("pd", "PERTURBED"),
+    "gsta": ("gsta", "PERTURBED"),
+    "pd_perfect": ("pd", "NOMINAL"),
+    "gsta_perfect": ("gsta", "NOMINAL"),
+}
+
+
+def _reference_model(params):
+    return eelume.reference_model(params)
+
+
+def _rust_model(params):
+    return eelume.model(params)
+
+
+def _reference_controller(model, tasks, rank_threshold):
+    from .reference.controller import TaskPriorityController
+
+    return TaskPriorityController(model, tasks, rank_threshold=rank_threshold)
+
+
+def _rust_controller(model, tasks, rank_threshold):
+    import uvms_osc
+
+    cls = getattr(uvms_osc, "TaskPriorityController", None)
+    if cls is None:
+        return _reference_controller(model, tasks, rank_threshold)
+    return cls(model, tasks, rank_threshold=rank_threshold)
+
+
+def _rust_available() -> bool:
+    try:
+        from ._core import Model  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def resolve_backend(backend: str = "auto"):
+    """``(name, model_factory, controller_factory)`` for ``"rust"``, ``"reference"`` or ``"auto"``."""
+    if backend == "auto":
+        backend = "rust" if _rust_available() else "reference"
+    if backend == "rust":
+        if not _rust_available():
+            raise RuntimeError("backend 'rust': the extension uvms_osc._core is not built")
+        return "rust", _rust_model, _rust_controller
+    if backend == "reference":
+        return "reference", _reference_model, _reference_controller
+    raise ValueError(f"backend: expected 'rust', 'reference' or 'auto', got {backend!r}")
+
+
+def _native_simulator(plant, controller):
+    """``uvms_osc._core.Simulator`` if the plant and the controller are both Rust objects."""
+    try:
+        from ._core import Model, Simulator, TaskPriorityController
+    except ImportError:
+        return None
+    if isinstance(plant, Model) and isinstance(controller, TaskPriorityController):
+        return Simulator
+    return None
+
+
+def run_study_case(law: str, plant_params, t_final=60.0, dt=0.01, integrator="euler",
+                   backend="auto", rank_threshold=STUDY_RANK_THRESHOLD, diagnostics_every=10,
+                   model_factory=None, controller_factory=None, scenario_kwargs=None,
+                   native=None) -> SimulationResult:
+    """One run: the nominal-model controller with ``law`` on the plant with ``plant_params``.
+
+    ``native``: run the closed loop in the Rust ``Simulator`` (same loop as
+    :func:`~uvms_osc.simulation.simulate`, to rounding). ``None`` chooses it whenever the
+    plant and the controller are Rust objects. The diagnostics are then recorded afterwards
+    (:func:`~uvms_osc.diagnostics.record_diagnostics`), which gives the same arrays.
+    """
+    name, mf, cf = resolve_backend(backend)
+    mf = model_factory or mf
+    cf = controller_factory or cf
+    if isinstance(plant_params, str):
+        plant_params = getattr(eelume, plant_params)
+    estimate = mf(eelume.NOMINAL)
+    plant = estimate if plant_params == eelume.NOMINAL else mf(plant_params)
+    sc = eelume_study(estimate, t_final=t_final, dt=dt, rank_threshold=rank_threshold, **(scenario_kwargs or {}))
+    controller = cf(estimate, sc.tasks, rank_threshold=sc.rank_threshold)
+    simulator = _native_simulator(plant, controller)
+    if native and simulator is None:
+        raise RuntimeError("native=True needs a Rust plant and a Rust controller")
+    if simulator is not None and native is not False:
+        sim = simulator(plant, controller, sc.laws(law), sc.references, sc.xi0, sc.zeta0, sc.t_final, sc.dt,
+                        integrator)
+        sim.run()
+        res = sim.result()
+        if diagnostics_every:
+            from .diagnostics import record_diagnostics
+
+            record_diagnostics(res, plant, controller, every=diagnostics_every, tasks=sc.tasks)
+        res.metadata["loop"] = "uvms_osc.Simulator (native)"
+    else:
+        res = simulate(plant, controller, sc.laws(law), sc.references, sc.xi0, sc.zeta0, sc.t_final, sc.dt,
+                       integrator=integrator, tasks=sc.tasks, diagnostics=diagnostics_every)
+        res.metadata["loop"] = "uvms_osc.simulate (Python)"
+    res.metadata.update({
+        "law": law,
+        "plant_parameters": dict(plant_params.__dict__),
+        "estimate_parameters": dict(eelume.NOMINAL.__dict__),
+        "backend": name,
+        "rank_threshold": sc.rank_threshold,
+        "waypoints": sc.waypoints,
+    })
+    return res
+
+
+def _run_named(args):
+    run, kwargs = args
+    law, params = RUNS[run]
+    t0 = time.perf_counter()
+    res = run_study_case(law, params, **kwargs)
+    res.metadata["wall_time_s"] = time.perf_counter() - t0
+    return run, res
+
+
+# ---------------------------------------------------------------------------- metrics
+def attitude_angle(e_att: np.ndarray) -> np.ndarray:
+    """Angle of the error rotation, ``2 asin(|vec(q_e)|)`` (rad), row-wise."""
+    return 2.0 * np.arcsin(np.clip(np.linalg.norm(e_att, axis=-1), 0.0, 1.0))
+
+
+def _stats(x: np.ndarray) -> dict:
+    if x.size == 0:
+        return {"rms": None, "max": None}
+    return {"rms": float(np.sqrt(np.mean(x ** 2))), "max": float(np.max(np.abs(x)))}
+
+
+def oscillation(t: np.ndarray, x: np.ndarray, window_s: float = 2.0, f_min: float | None = None) -> dict:
+    """Amplitude and dominant frequency of the oscillation in ``x(t)`` (uniform ``t``).
+
+    The slow trend (a centred moving average over ``window_s``) is removed; the residual's
+    spectrum (Hann window) gives the dominant frequency above ``f_min`` (default
+    ``1 / window_s``, below which the moving average does not separate trend from
+    oscillation) and the amplitude of that sinusoid; ``half_peak_to_peak`` is
+    ``(max - min) / 2`` of the residual.
+    """
+    if f_min is None:
+        f_min = 1.0 / window_s
+    x = np.asarray(x, dtype=float)
+    if x.size < 16:
+        return {"frequency_hz": None, "amplitude": None, "half_peak_to_peak": None}
+    dt = float(t[1] - t[0])
+    w = max(1, int(round(window_s / dt)))
+    kernel = np.ones(w) / w
+    pad = np.pad(x, (w // 2, w - 1 - w // 2), mode="edge")
+    r = x - np.convolve(pad, kernel, mode="valid")
+    win = np.hanning(r.size)
+    X = np.fft.rfft(r * win)
+    f = np.fft.rfftfreq(r.size, dt)
+    band = f >= f_min
+    if not np.any(band):
+        return {"frequency_hz": None, "amplitude": None, "half_peak_to_peak": None}
+    k = np.flatnonzero(band)[np.argmax(np.abs(X[band]))]
+    return {
+        "frequency_hz": float(f[k]),
+        "amplitude": float(2.0 * np.abs(X[k]) / np.sum(win)),
+        "half_peak_to_peak": float(0.5 * (r.max() - r.min())),
+    }
+
+
+def summarize(res: SimulationResult, t_settle: float = 5.0, t_before_drop: float = 2.0) -> dict:
+    """The summary.json entry of one run (see the module docstring).
+
+    The base-force oscillation is measured on ``[t_settle, t_drop - t_before_drop]`` (to the
+    end of the run if ``m_2`` never drops), per axis of ``tau[0:3]`` (:func:`oscillation`);
+    the headline is the axis with the largest amplitude.
+    """
+    rank2 = res.tasks[1].rank
+    full = rank2 == 6
+    drop = np.flatnonzero(rank2 < 6)
+    t_drop = round(float(res.t[drop[0]]), 9) if drop.size else None
+    out = {"status": res.status, "t_m2_below_6": t_drop,
+           "m2_min": int(rank2.min()) if rank2.size else None,
+           "fraction_m2_full": float(np.mean(full)) if rank2.size else None}
+    for i, name in ((0, "base"), (1, "end_effector")):
+        e = res.tasks[i].error
+        pos = np.linalg.norm(e[:, :3], axis=1)
+        att = attitude_angle(e[:, 3:])
+        out[name] = {
+            "position_m": {"all": _stats(pos), "m2_full": _stats(pos[full])},
+            "attitude_rad": {"all": _stats(att), "m2_full": _stats(att[full])},
+            "rms_per_coordinate_all": np.sqrt(np.mean(e ** 2, axis=0)).tolist() if e.size else None,
+            "rms_per_coordinate_m2_full": np.sqrt(np.mean(e[full] ** 2, axis=0)).tolist() if full.any() else None,
+        }
+    # oscillation of the base forces tau[0:3], after the start transient and before the
+    # approach to the rank loss (the forces grow in the last seconds before m_2 drops)
+    t_end = t_drop - t_before_drop if t_drop is not None else (res.t[-1] if res.t.size else 0.0)
+    span = (res.t >= t_settle) & (res.t < t_end)
+    axes = [oscillation(res.t[span], res.tau[span, j]) for j in range(3)]
+    amps = [a["amplitude"] if a["amplitude"] is not None else -1.0 for a in axes]
+    j = int(np.argmax(amps))
+    out["base_force_oscillation"] = {
+        "span_s": [float(t_settle), float(t_end)],
+        "per_axis": dict(zip(("x", "y", "z"), axes)),
+        "largest_axis": "xyz"[j],
+        "amplitude_N": axes[j]["amplitude"],
+        "frequency_hz": axes[j]["frequency_hz"],
+    }
+    return out
+
+
+# ------------------------------------------------------------------------- reproduce
+def reproduce(out_dir, t_final: float = 60.0, dt: float = 0.01, backend: str = "auto",
+              integrator: str = "euler", runs=("pd", "gsta", "pd_perfect", "gsta_perfect"),
+              rank_threshold=STUDY_RANK_THRESHOLD, diagnostics_every: int = 10, figures: bool = True,
+              jobs: int = 1, model_factory=None, controller_factory=None, verbose: bool = True) -> dict:
+    """Run the study and write ``summary.json``, the run files and the figures to ``out_dir``.
+
+    ``jobs > 1`` runs the cases in parallel processes (not with custom factories).
+    Returns the summary dict.
+    """
+    os.makedirs(os.path.join(out_dir, "runs"), exist_ok=True)
+    backend_name = resolve_backend(backend)[0] if model_factory is None else "custom"
+    kwargs = dict(t_final=t_final, dt=dt, integrator=integrator, backend=backend,
+                  rank_threshold=rank_threshold, diagnostics_every=diagnostics_every,
+                  model_factory=model_factory, controller_factory=controller_factory)
+    for r in runs:
+        if r not in RUNS:
+            raise ValueError(f"runs: unknown run {r!r}; expected some of {list(RUNS)}")
+    results = {}
+    if jobs > 1 and model_factory is None and controller_factory is None:
+        with ProcessPoolExecutor(max_workers=jobs) as ex:
+            for run, res in ex.map(_run_named, [(r, kwargs) for r in runs]):
+                results[run] = res
+                if verbose:
+                    print(f"  {run}: {res.status}, {res.metadata['wall_time_s']:.1f} s", flush=True)
+    else:
+        for r in runs:
+            run, res = _run_named((r, kwargs))
+            results[run] = res
+            if verbose:
+                print(f"  {run}: {res.status}, {res.metadata['wall_time_s']:.1f} s", flush=True)
+
+    summary = {
+        "description": "nominal-model task-priority OSC of the Eelume; plant perturbed (Table 1) "
+                       "unless the run name ends in _perfect",
+        "t_final": t_final, "dt": dt, "integrator": integrator, "backend": backend_name,
+        "rank_threshold": rank_threshold,
+        "attitude_error_definition": "2*asin(|vec(q ⊗ q_d*)|), rad",
+        "m2_full_definition": "samples where the end-effector task has m_2 = 6",
+        "package_version": package_version(), "git_commit": git_commit(),
+        "runs": {},
+    }
+    for run, res in results.items():
+        res.save(os.path.join(out_dir, "runs", run))
+        summary["runs"][run] = summarize(res)
+        summary["runs"][run]["wall_time_s"] = res.metadata.get("wall_time_s")
+    # the two headline controllers, by their names in the brief
+    for law in ("pd", "gsta"):
+        if law in summary["runs"]:
+            summary[law] = summary["runs"][law]
+    with open(os.path.join(out_dir, "summary.json"), "w") as f:
+        json.dump(_jsonable(summary), f, indent=2)
+    if figures:
+        from . import plotting
+
+        summary["figures"] = plotting.study_figures(results, out_dir)
+    if verbose:
+        print(format_summary(summary), flush=True)
+    return summary
+
+
+def format_summary(summary: dict) -> str:
+    """A short human-readable table of the headline numbers."""
+    lines = ["run            task          pos RMS/max (m)      att RMS/max (rad)    "
+             "pos RMS m2=6   att RMS m2=6   t(m2<6)   base-force osc"]
+    for run, s in summary["runs"].items():
+        osc = s["base_force_oscillation"]
+        for task in ("base", "end_effector"):
+            p, a = s[task]["position_m"], s[task]["attitude_rad"]
+
+            def f(x):
+                return "   -    " if x is None else f"{x:8.4f}"
+            lines.append(
+                f"{run:14s} {task:13s} {f(p['all']['rms'])} / {f(p['all']['max'])}  "
+                f"{f(a['all']['rms'])} / {f(a['all']['max'])}  {f(p['m2_full']['rms'])}       "
+                f"{f(a['m2_full']['rms'])}       "
+                + (f"{s['t_m2_below_6']:6.2f}" if s["t_m2_below_6"] is not None else "  none")
+                + (f"   {osc['amplitude_N']:.3f} N @ {osc['frequency_hz']:.2f} Hz ({osc['largest_axis']})"
+                   if task == "base" and osc["amplitude_N"] is not None else "")
+            )
+    return "\n".join(lines)
