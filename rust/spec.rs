@@ -365,7 +365,7 @@ fn parse_link(l: &Value, p: &str) -> Result<LinkSpec> {
         None => None,
     };
     let mass = num(required(l, "mass", p)?, &join_path(p, "mass"))?;
-    let com = opt_vec3(l, "com", p)?;
+    let com = vec_n::<3>(required(l, "com", p)?, &join_path(p, "com"))?;
     let inertia = mat_n::<3>(required(l, "inertia", p)?, &join_path(p, "inertia"))?;
     let volume = match field(l, "volume") {
         Some(x) => num(x, &join_path(p, "volume"))?,

@@ -38,6 +38,8 @@ fn normalize_quat(xi: &mut [f64]) {
 /// Advances `xi`, `zeta` in place by `dt`.
 pub fn step(model: &Model, data: &mut Data, xi: &mut [f64], zeta: &mut [f64], tau: &[f64], dt: f64, method: Integrator) -> Result<()> {
     let (nq, nv) = (model.nq, model.nv);
+    // Integrate from the normalised quaternion, the one every method evaluates at.
+    normalize_quat(xi);
     let mut s = std::mem::take(&mut data.integ);
     let r = step_with(model, data, xi, zeta, tau, dt, method, &mut s, nq, nv);
     data.integ = s;

@@ -35,12 +35,16 @@ pub(crate) fn task_kind(model: &Model, task: &Bound<'_, PyAny>, i: usize) -> PyR
             .getattr("dim")
             .and_then(|d| d.extract())
             .map_err(|_| PyTypeError::new_err(format!("tasks[{i}]: a task needs an integer `dim`")))?;
+        if dim == 0 || dim > 10_000 {
+            return Err(PyValueError::new_err(format!("tasks[{i}]: dim must be in 1..=10000, got {dim}")));
+        }
         return Ok(TaskKind::External(dim));
     }
-    let spec = spec.downcast::<PyTuple>().map_err(|_| PyTypeError::new_err(format!("tasks[{i}]: native_spec() must return a tuple or None")))?;
-    let kind: String = spec.get_item(0)?.extract()?;
+    let bad = || PyTypeError::new_err(format!("tasks[{i}].native_spec(): expected None, ('frame', name), ('position', name) or ('joint',)"));
+    let spec = spec.downcast::<PyTuple>().map_err(|_| bad())?;
+    let kind: String = spec.get_item(0).and_then(|k| k.extract()).map_err(|_| bad())?;
     let frame = |spec: &Bound<'_, PyTuple>| -> PyResult<usize> {
-        let name: String = spec.get_item(1)?.extract()?;
+        let name: String = spec.get_item(1).and_then(|k| k.extract()).map_err(|_| bad())?;
         model.frame_index(&name).map_err(|_| {
             pyo3::exceptions::PyKeyError::new_err(format!(
                 "tasks[{i}]: unknown frame '{name}'; the model has {}",

@@ -3,7 +3,7 @@ use crate::error::Error;
 use crate::spec::Value;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyUntypedArrayMethods};
-use pyo3::exceptions::{PyKeyError, PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::exceptions::{PyKeyError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 
@@ -60,11 +60,18 @@ pub fn vec_arg<'py>(obj: &Bound<'py, PyAny>, name: &str, n: usize) -> PyResult<P
 
 /// `xi` (nq): `vec_arg` plus a quaternion that can be normalised.
 pub fn xi_arg<'py>(obj: &Bound<'py, PyAny>, nq: usize) -> PyResult<PyReadonlyArray1<'py, f64>> {
-    let arr = vec_arg(obj, "xi", nq)?;
+    xi_named(obj, "xi", nq)
+}
+
+/// As [`xi_arg`], for an argument with another name (e.g. `xi0`).
+pub fn xi_named<'py>(obj: &Bound<'py, PyAny>, name: &str, nq: usize) -> PyResult<PyReadonlyArray1<'py, f64>> {
+    let arr = vec_arg(obj, name, nq)?;
     let q = &arr.as_slice()?[3..7];
     let n2: f64 = q.iter().map(|x| x * x).sum();
     if !(n2 > 1e-24) {
-        return Err(PyValueError::new_err("xi: the quaternion xi[3:7] is zero (it is normalised on use, so any nonzero one is accepted)"));
+        return Err(PyValueError::new_err(format!(
+            "{name}: the quaternion {name}[3:7] is zero (it is normalised on use, so any nonzero one is accepted)"
+        )));
     }
     Ok(arr)
 }
@@ -152,7 +159,7 @@ pub fn to_value(obj: &Bound<'_, PyAny>, path: &str) -> PyResult<Value> {
         let t = obj.call_method0("tolist")?;
         return to_value(&t, path);
     }
-    Err(PyTypeError::new_err(format!("{here}: unsupported type {}", obj.get_type())))
+    Err(super::ModelError::new_err(format!("{here}: unsupported type {}", obj.get_type())))
 }
 
 /// A generic [`Value`] tree as plain Python objects.

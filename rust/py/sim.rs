@@ -33,7 +33,8 @@ fn gain(obj: &Bound<'_, PyAny>, name: &str, dim: usize, i: usize) -> PyResult<Ve
 fn law(obj: &Bound<'_, PyAny>, dim: usize, i: usize) -> PyResult<Law> {
     let py = obj.py();
     let laws = py.import("uvms_osc.control.laws")?;
-    if obj.is_instance(&laws.getattr("GSTA")?)? {
+    // Only the exact classes are mirrored: a subclass may override `command`.
+    if obj.get_type().is(&laws.getattr("GSTA")?) {
         let v0 = obj.getattr("_v0")?;
         let v0 = if v0.is_none() { vec![0.0; dim] } else { gain(&v0, "v0", dim, i)? };
         return Ok(Law::gsta(
@@ -45,11 +46,11 @@ fn law(obj: &Bound<'_, PyAny>, dim: usize, i: usize) -> PyResult<Law> {
             v0,
         ));
     }
-    if obj.is_instance(&laws.getattr("PD")?)? {
+    if obj.get_type().is(&laws.getattr("PD")?) {
         return Ok(Law::Pd { kp: gain(&obj.getattr("kp")?, "kp", dim, i)?, kd: gain(&obj.getattr("kd")?, "kd", dim, i)? });
     }
     Err(PyTypeError::new_err(format!(
-        "task_laws[{i}]: {} has no native mirror (PD and GSTA do); run it with uvms_osc.simulate",
+        "task_laws[{i}]: {} has no native mirror (exactly PD and GSTA do, not subclasses); run it with uvms_osc.simulate",
         obj.get_type()
     )))
 }
@@ -137,9 +138,17 @@ impl PySimulator {
         }
         let laws = laws_py.iter().enumerate().map(|(i, l)| law(l, dims[i], i)).collect::<PyResult<Vec<_>>>()?;
         let refs = refs_py.iter().enumerate().map(|(i, r)| reference(r, i)).collect::<PyResult<Vec<_>>>()?;
-        let xi0 = super::convert::xi_arg(xi0, pm.nq)?.as_slice()?.to_vec();
+        let xi0 = super::convert::xi_named(xi0, "xi0", pm.nq)?.as_slice()?.to_vec();
         let zeta0 = vec_arg(zeta0, "zeta0", pm.nv)?.as_slice()?.to_vec();
-        let n_steps = (t_final / dt).round() as usize;
+        let n_steps_f = (t_final / dt).round();
+        let row = (pm.nq + 2 * pm.nv + 1 + c.ctrl.dims.iter().sum::<usize>() * 8) as f64 * 8.0;
+        if n_steps_f * row > 8.0 * (1u64 << 30) as f64 {
+            return Err(PyValueError::new_err(format!(
+                "t_final / dt = {n_steps_f:.0} steps would need {:.1} GiB of recording; run shorter horizons",
+                n_steps_f * row / (1u64 << 30) as f64
+            )));
+        }
+        let n_steps = n_steps_f as usize;
         let st = SimState::new(pm, c.model.clone(), c.ctrl.clone(), laws, refs, xi0, zeta0, dt, n_steps, method).map_err(to_pyerr)?;
         let task_names = c
             .tasks

@@ -88,9 +88,15 @@ impl SimState {
                 TaskKind::Joint => estimate.n_joints,
                 TaskKind::External(_) => return Err(Error::Input(format!("tasks[{i}]: only built-in tasks run natively; use uvms_osc.simulate"))),
             };
-            let ok = matches!((t, &refs[i]), (TaskKind::Frame(_), Reference::MinJerk { .. } | Reference::Pose { .. }) | (TaskKind::Joint, Reference::Joint { .. }));
+            let ok = matches!(
+                (t, &refs[i]),
+                (TaskKind::Frame(_) | TaskKind::Position(_), Reference::MinJerk { .. } | Reference::Pose { .. })
+                    | (TaskKind::Joint, Reference::Joint { .. })
+            );
             if !ok {
-                return Err(Error::Input(format!("references[{i}]: does not fit task {t:?}")));
+                return Err(Error::Input(format!(
+                    "references[{i}]: does not fit task {t:?} (pose tasks take MinJerkWaypoints or PoseReference, the joint task a JointReference); use uvms_osc.simulate for others"
+                )));
             }
             if let (TaskKind::Joint, Reference::Joint { theta, .. }) = (t, &refs[i]) {
                 if theta.len() != estimate.n_joints {
@@ -110,6 +116,9 @@ impl SimState {
             }
         }
         let per = |d: &[usize]| d.iter().map(|&x| vec![0.0; x]).collect::<Vec<_>>();
+        // A reference evaluates a full pose (7 values, 6 rates) even for a position task.
+        let ref_dims: Vec<usize> = value_dims.iter().zip(&ctrl.tasks).map(|(&d, t)| if matches!(t, TaskKind::Position(_)) { 7 } else { d }).collect();
+        let rate_dims: Vec<usize> = ctrl.dims.iter().zip(&ctrl.tasks).map(|(&d, t)| if matches!(t, TaskKind::Position(_)) { 6 } else { d }).collect();
         let (nq, nv) = (plant.nq, plant.nv);
         let rec = Recording {
             t: vec![0.0; n_steps],
@@ -131,9 +140,9 @@ impl SimState {
             pdata: Data::new(&plant),
             edata: Data::new(&estimate),
             cd,
-            rv: per(&value_dims),
-            rr: per(&dims),
-            ra: per(&dims),
+            rv: per(&ref_dims),
+            rr: per(&rate_dims),
+            ra: per(&rate_dims),
             e: per(&dims),
             ed: per(&dims),
             a: per(&dims),
