@@ -1,0 +1,127 @@
+//! Cost of the core's hot path on the Eelume (9 links, nv = 14), at the S-shape `THETA0`
+//! with a nonzero velocity. Ids `eelume/<name>`:
+//!
+//! - `mass_matrix`: forward_kinematics + crba
+//! - `bias_forces`: forward_kinematics + rnea (Terms::ALL: Coriolis, damping, restoring)
+//! - `damping`: forward_kinematics + rnea (Terms::DAMPING only), to split `bias_forces`
+//! - `forward_dynamics`: kinematics, crba, Cholesky, rnea, solve
+//! - `frame_jacobian`: forward_kinematics + frame_jacobian of the end-effector
+//! - `osc_torque`: Controller::prepare + Controller::solve, tasks base, end-effector, joints
+//!   (nominal model, projectors formed as in the Python API)
+//! - `closed_loop_step`: one study step, `SimState::step` (references, GSTA laws, controller
+//!   on the nominal estimate, perturbed plant, Euler dt = 0.01 s, recording)
+//! - `eigen_6x6`, `eigen_8x8`: jacobi_eigen of the study's Phi_2 (end-effector) and Phi_3
+//!   (joints) at `THETA0`
+//!
+//! Run: `cargo bench --bench eelume -- --warm-up-time 1 --measurement-time 2`.
+#![allow(non_snake_case)]
+
+#[path = "../tests/common/mod.rs"]
+mod common;
+
+use common::*;
+use criterion::{criterion_group, criterion_main, Criterion};
+use nalgebra::{DMatrix, DVector};
+use std::hint::black_box;
+use std::sync::Arc;
+use uvms_osc_core::algorithms::{crba, forward_dynamics, forward_kinematics, frame_jacobian, rnea, Integrator, Terms};
+use uvms_osc_core::control::eigen::jacobi_eigen;
+use uvms_osc_core::{eelume, Data};
+
+fn benches(c: &mut Criterion) {
+    let model = eelume::model(&eelume::NOMINAL).unwrap();
+    let mut d = Data::new(&model);
+    let (xi, _) = eelume::initial_state();
+    let mut rng = Rng::new(7);
+    let zeta = rng.vec(model.nv, -0.3, 0.3);
+    let tau = rng.vec(model.nv, -5.0, 5.0);
+    let mut out = vec![0.0; model.nv];
+    let ee = model.frame_index("end_effector").unwrap();
+    let mut J = DMatrix::zeros(6, model.nv);
+
+    let mut g = c.benchmark_group("eelume");
+    g.bench_function("mass_matrix", |b| {
+        b.iter(|| {
+            forward_kinematics(&model, &mut d, black_box(&xi));
+            crba(&model, &mut d);
+            black_box(d.M[(0, 0)])
+        })
+    });
+    g.bench_function("bias_forces", |b| {
+        b.iter(|| {
+            forward_kinematics(&model, &mut d, black_box(&xi));
+            rnea(&model, &mut d, black_box(&zeta), None, Terms::ALL, &mut out);
+            black_box(out[0])
+        })
+    });
+    g.bench_function("damping", |b| {
+        b.iter(|| {
+            forward_kinematics(&model, &mut d, black_box(&xi));
+            rnea(&model, &mut d, black_box(&zeta), None, Terms::DAMPING, &mut out);
+            black_box(out[0])
+        })
+    });
+    g.bench_function("forward_dynamics", |b| {
+        b.iter(|| {
+            forward_dynamics(&model, &mut d, black_box(&xi), black_box(&zeta), black_box(&tau), &mut out).unwrap();
+            black_box(out[0])
+        })
+    });
+    g.bench_function("frame_jacobian", |b| {
+        b.iter(|| {
+            forward_kinematics(&model, &mut d, black_box(&xi));
+            frame_jacobian(&model, &d, ee, &mut J);
+            black_box(J[(0, 0)])
+        })
+    });
+
+    let ctrl = study_controller(&model);
+    let mut cd = ctrl.data(&model);
+    let a: Vec<Vec<f64>> = ctrl.dims.iter().map(|&n| rng.vec(n, -1.0, 1.0)).collect();
+    let refs: Vec<&[f64]> = a.iter().map(|x| x.as_slice()).collect();
+    g.bench_function("osc_torque", |b| {
+        b.iter(|| {
+            ctrl.prepare(&model, &mut d, &mut cd, black_box(&xi), black_box(&zeta)).unwrap();
+            ctrl.solve(&mut cd, black_box(&refs));
+            black_box(cd.tau[0])
+        })
+    });
+
+    // Phi_i = J_i M^-1 N_i J_i^T of the study at THETA0 (M^-1 N_i is symmetric).
+    ctrl.prepare(&model, &mut d, &mut cd, &xi, &zeta).unwrap();
+    ctrl.solve(&mut cd, &refs);
+    let phi = |i: usize| {
+        let p = &cd.J[i] * &cd.Minv * &cd.N[i] * cd.J[i].transpose();
+        (&p + p.transpose()) * 0.5
+    };
+    for (name, i) in [("eigen_6x6", 1), ("eigen_8x8", 2)] {
+        let Phi = phi(i);
+        let n = Phi.nrows();
+        let (mut A, mut V, mut w) = (Phi.clone(), DMatrix::zeros(n, n), DVector::zeros(n));
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                A.copy_from(black_box(&Phi));
+                jacobi_eigen(&mut A, &mut V, &mut w);
+                black_box(w[0])
+            })
+        });
+    }
+
+    let plant = Arc::new(eelume::model(&eelume::PERTURBED).unwrap());
+    let estimate = Arc::new(model.clone());
+    let n_steps = 6000; // the study's 60 s; restarted when full
+    let mut sim = study_sim(plant, estimate, true, n_steps, Integrator::Euler);
+    g.bench_function("closed_loop_step", |b| {
+        b.iter(|| {
+            if sim.done() {
+                assert!(sim.status.is_none(), "{:?}", sim.status);
+                sim.reset();
+            }
+            black_box(sim.step())
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(eelume_benches, benches);
+criterion_main!(eelume_benches);

@@ -1,0 +1,195 @@
+//! The task-priority controller (seed eqs. 9–18) on the Eelume: with the perfect model the
+//! compatible tasks get exactly the commanded accelerations, the null-space projectors are
+//! dynamically consistent, lower priorities cannot disturb higher ones, and a task that
+//! loses rank (the straight vehicle) degrades gracefully.
+#![allow(non_snake_case)]
+mod common;
+
+use common::*;
+use nalgebra::{DMatrix, DVector};
+use uvms_osc_core::algorithms::{forward_dynamics, forward_kinematics, forward_velocity, frame_bias_acceleration, frame_jacobian};
+use uvms_osc_core::control::{Controller, ControllerData};
+use uvms_osc_core::{eelume, Data, Model};
+
+struct Setup {
+    model: Model,
+    data: Data,
+    ctrl: Controller,
+    cd: ControllerData,
+}
+
+fn setup() -> Setup {
+    let model = eelume::model(&eelume::NOMINAL).unwrap();
+    let data = Data::new(&model);
+    let ctrl = study_controller(&model);
+    let cd = ctrl.data(&model);
+    Setup { model, data, ctrl, cd }
+}
+
+fn s_shape(rng: &mut Rng) -> (Vec<f64>, Vec<f64>) {
+    let (xi, _) = eelume::initial_state();
+    let zeta = rng.vec(14, -0.3, 0.3);
+    (xi, zeta)
+}
+
+fn straight(rng: &mut Rng) -> (Vec<f64>, Vec<f64>) {
+    let mut xi = vec![0.0; 15];
+    xi[3] = 1.0;
+    (xi, rng.vec(14, -0.3, 0.3))
+}
+
+fn random_accelerations(rng: &mut Rng, dims: &[usize]) -> Vec<Vec<f64>> {
+    dims.iter().map(|&d| rng.vec(d, -1.0, 1.0)).collect()
+}
+
+/// `tau` of the controller for the accelerations `a`.
+fn control(s: &mut Setup, xi: &[f64], zeta: &[f64], a: &[Vec<f64>]) -> Vec<f64> {
+    s.ctrl.prepare(&s.model, &mut s.data, &mut s.cd, xi, zeta).unwrap();
+    let refs: Vec<&[f64]> = a.iter().map(|x| x.as_slice()).collect();
+    s.ctrl.solve(&mut s.cd, &refs);
+    s.cd.tau.as_slice().to_vec()
+}
+
+/// The realised task accelerations `J_i zeta_dot + J_dot_i zeta` of the two pose tasks when
+/// `tau` drives the (perfect-model) plant, with `J_i`, `J_dot_i zeta` recomputed here.
+fn pose_task_accelerations(model: &Model, xi: &[f64], zeta: &[f64], tau: &[f64]) -> [DVector<f64>; 2] {
+    let mut d = Data::new(model);
+    let mut zd = vec![0.0; model.nv];
+    forward_dynamics(model, &mut d, xi, zeta, tau, &mut zd).unwrap();
+    let zd = DVector::from_vec(zd);
+    forward_kinematics(model, &mut d, xi);
+    forward_velocity(model, &mut d, zeta);
+    let mut J = DMatrix::zeros(6, model.nv);
+    let mut out = [DVector::zeros(6), DVector::zeros(6)];
+    for (k, name) in ["base", "end_effector"].iter().enumerate() {
+        let f = model.frame_index(name).unwrap();
+        frame_jacobian(model, &d, f, &mut J);
+        let b = frame_bias_acceleration(model, &mut d, f);
+        out[k] = &J * &zd + DVector::from_column_slice(b.as_slice());
+    }
+    out
+}
+
+#[test]
+fn perfect_model_achieves_the_compatible_task_accelerations() {
+    let mut rng = Rng::new(11);
+    let mut s = setup();
+    for trial in 0..5 {
+        let (xi, zeta) = s_shape(&mut rng);
+        let a = random_accelerations(&mut rng, &s.ctrl.dims.clone());
+        let tau = control(&mut s, &xi, &zeta, &a);
+        // 14 = 6 + 6 + 2: the joint task keeps what the two pose tasks leave.
+        assert_eq!(&s.cd.rank, &[6, 6, 2], "trial {trial}: both pose tasks are compatible at the S-shape");
+        if trial == 0 {
+            eprintln!("S-shape eigenvalues of Phi_2: {:?}", s.cd.eigenvalues[1].as_slice());
+        }
+        let got = pose_task_accelerations(&s.model, &xi, &zeta, &tau);
+        for i in 0..2 {
+            let err = max_abs_diff(got[i].as_slice(), &a[i]);
+            assert!(err < 1e-9, "trial {trial}: task {i}: J zeta_dot + J_dot zeta - a = {err:e}");
+        }
+    }
+}
+
+#[test]
+fn null_space_projectors_are_dynamically_consistent() {
+    let mut rng = Rng::new(12);
+    let mut s = setup();
+    for (label, (xi, zeta)) in [("S-shape", s_shape(&mut rng)), ("S-shape", s_shape(&mut rng)), ("straight", straight(&mut rng))] {
+        let a = random_accelerations(&mut rng, &s.ctrl.dims.clone());
+        control(&mut s, &xi, &zeta, &a);
+        let r = s.ctrl.tasks.len();
+        for i in 0..r {
+            // Only a full-rank task is exactly decoupled from the ones below it.
+            if s.cd.rank[i] < s.ctrl.dims[i] && label != "straight" {
+                continue;
+            }
+            for j in (i + 1)..r {
+                let X = &s.cd.J[i] * &s.cd.Minv * &s.cd.N[j];
+                let scale = max_abs(&s.cd.J[i]) * max_abs(&s.cd.Minv) * max_abs(&s.cd.N[j]);
+                let err = max_abs(&X);
+                assert!(err <= 1e-12 * scale, "{label}: |J_{i} M^-1 N_{j}| = {err:e} (scale {scale:e})");
+            }
+        }
+        // N_1 = I, and M^-1 is the inverse of the estimate's M.
+        assert!(max_abs(&(&s.cd.N[0] - DMatrix::identity(14, 14))) == 0.0);
+        assert!(max_abs(&(&s.cd.Minv * &s.data.M - DMatrix::identity(14, 14))) < 1e-10);
+    }
+}
+
+#[test]
+fn lower_priorities_cannot_disturb_higher_ones() {
+    let mut rng = Rng::new(13);
+    let mut s = setup();
+    for (label, (xi, zeta)) in [("S-shape", s_shape(&mut rng)), ("straight", straight(&mut rng))] {
+        let a = random_accelerations(&mut rng, &s.ctrl.dims.clone());
+        let tau = control(&mut s, &xi, &zeta, &a);
+        let base = pose_task_accelerations(&s.model, &xi, &zeta, &tau);
+        // A different end-effector acceleration: the base task's is unchanged.
+        let mut a2 = a.clone();
+        a2[1] = rng.vec(6, -1.0, 1.0);
+        let tau2 = control(&mut s, &xi, &zeta, &a2);
+        assert!(max_abs_diff(&tau, &tau2) > 1e-3, "{label}: the end-effector command had no effect");
+        let got = pose_task_accelerations(&s.model, &xi, &zeta, &tau2);
+        let err = max_abs_diff(got[0].as_slice(), base[0].as_slice());
+        assert!(err < 1e-9, "{label}: changing a_2 moved task 1 by {err:e}");
+        // A different joint acceleration: neither pose task's acceleration changes.
+        let mut a3 = a.clone();
+        a3[2] = rng.vec(8, -1.0, 1.0);
+        let tau3 = control(&mut s, &xi, &zeta, &a3);
+        assert!(max_abs_diff(&tau, &tau3) > 1e-3, "{label}: the joint command had no effect");
+        let got = pose_task_accelerations(&s.model, &xi, &zeta, &tau3);
+        for i in 0..2 {
+            let err = max_abs_diff(got[i].as_slice(), base[i].as_slice());
+            assert!(err < 1e-9, "{label}: changing a_3 moved task {} by {err:e}", i + 1);
+        }
+    }
+}
+
+#[test]
+fn straight_vehicle_end_effector_task_loses_rank_gracefully() {
+    // Straight, no joint axis points along x: relative to the base the head tip can neither
+    // advance along the body nor roll, so the end-effector task keeps 6 - 2 = 4 directions.
+    let mut rng = Rng::new(14);
+    let mut s = setup();
+    for _ in 0..3 {
+        let (xi, zeta) = straight(&mut rng);
+        let a = random_accelerations(&mut rng, &s.ctrl.dims.clone());
+        let tau = control(&mut s, &xi, &zeta, &a);
+        eprintln!("straight: ranks {:?}, eigenvalues of Phi_2 {:?}", s.cd.rank, s.cd.eigenvalues[1].as_slice());
+        assert_eq!(s.cd.rank[0], 6);
+        assert!(s.cd.rank[1] < 6, "rank {}", s.cd.rank[1]);
+        assert_eq!(s.cd.rank[1], 4);
+        assert!(tau.iter().all(|x| x.is_finite()));
+        // The dropped directions are truly uncontrollable (eigenvalues at round-off level).
+        for k in s.cd.rank[1]..6 {
+            assert!(s.cd.eigenvalues[1][k].abs() < 1e-12, "dropped eigenvalue {:e}", s.cd.eigenvalues[1][k]);
+        }
+        let got = pose_task_accelerations(&s.model, &xi, &zeta, &tau);
+        let err = max_abs_diff(got[0].as_slice(), &a[0]);
+        assert!(err < 1e-9, "the base task missed a_1 by {err:e}");
+        // In its controllable directions the end-effector still gets a_2: U_k^T (x_ddot - a_2) = 0.
+        let Uk = s.cd.U[1].columns(0, s.cd.rank[1]);
+        let miss = Uk.transpose() * (&got[1] - DVector::from_column_slice(&a[1]));
+        assert!(miss.amax() < 1e-9, "end-effector, controllable part: {:e}", miss.amax());
+    }
+}
+
+#[test]
+fn tau_is_the_same_with_or_without_forming_the_projectors() {
+    // The native simulator applies N_i factor by factor instead of forming it.
+    let mut rng = Rng::new(15);
+    let mut s = setup();
+    let mut lazy = s.ctrl.data(&s.model);
+    lazy.form_projectors = false;
+    for (xi, zeta) in [s_shape(&mut rng), straight(&mut rng)] {
+        let a = random_accelerations(&mut rng, &s.ctrl.dims.clone());
+        let tau = control(&mut s, &xi, &zeta, &a);
+        s.ctrl.prepare(&s.model, &mut s.data, &mut lazy, &xi, &zeta).unwrap();
+        let refs: Vec<&[f64]> = a.iter().map(|x| x.as_slice()).collect();
+        s.ctrl.solve(&mut lazy, &refs);
+        let err = max_abs_diff(lazy.tau.as_slice(), &tau);
+        assert!(err < 1e-10 * (1.0 + norm(&tau)), "tau differs by {err:e}");
+        assert_eq!(lazy.rank, s.cd.rank);
+    }
+}

@@ -1,0 +1,177 @@
+//! The hot path allocates nothing after warm-up. This file is its own test binary, so it can
+//! install a counting global allocator. Only allocations made by the thread that is being
+//! measured are counted (a thread-local switch), and one thread measures at a time, so the
+//! test harness and the other test cannot interfere.
+#![allow(non_snake_case)]
+mod common;
+
+use common::*;
+use nalgebra::DMatrix;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+use uvms_osc_core::algorithms::{
+    crba, factor_mass_matrix, forward_dynamics, forward_kinematics, forward_velocity, frame_bias_acceleration, frame_jacobian, rnea, step,
+    Integrator, Terms,
+};
+use uvms_osc_core::{eelume, Data};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    static MEASURING: Cell<bool> = const { Cell::new(false) };
+}
+
+#[inline]
+fn note() {
+    if MEASURING.try_with(|m| m.get()).unwrap_or(false) {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        note();
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        note();
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        note();
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// One measurement at a time: the counter is global, so two test threads measuring at once
+/// would see each other's allocations.
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+/// Allocations made by `f` on this thread, after one warm-up call.
+fn allocations(mut f: impl FnMut()) -> usize {
+    f();
+    let _guard = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    MEASURING.with(|m| m.set(true));
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    for _ in 0..10 {
+        f();
+    }
+    let n = ALLOCATIONS.load(Ordering::Relaxed) - before;
+    MEASURING.with(|m| m.set(false));
+    n
+}
+
+#[test]
+fn the_counter_sees_allocations() {
+    let n = allocations(|| {
+        std::hint::black_box(vec![1.0f64; 16]);
+    });
+    assert_eq!(n, 10);
+    let (a, b) = (DMatrix::<f64>::from_fn(14, 14, |i, j| (i + 2 * j) as f64), DMatrix::<f64>::from_fn(14, 6, |i, j| (i * j) as f64));
+    let mut c = DMatrix::<f64>::zeros(14, 6);
+    // For reference: nalgebra's DMatrix::gemm hands sizes > 5 to matrixmultiply, which
+    // allocates its packing buffer on every call; the controller uses control::small instead.
+    let n = allocations(|| c.gemm(1.0, &a, &b, 0.0));
+    eprintln!("(nalgebra DMatrix::gemm 14x14 * 14x6: {n} allocations in 10 calls)");
+}
+
+#[test]
+fn hot_path_does_not_allocate() {
+    let model = eelume::model(&eelume::NOMINAL).unwrap();
+    let plant = eelume::model(&eelume::PERTURBED).unwrap();
+    let mut d = Data::new(&model);
+    let mut rng = Rng::new(21);
+    let (mut xi, _) = eelume::initial_state();
+    xi[0] = 0.3;
+    let zeta = rng.vec(model.nv, -0.3, 0.3);
+    let tau = rng.vec(model.nv, -5.0, 5.0);
+    let mut out = vec![0.0; model.nv];
+    let ee = model.frame_index("end_effector").unwrap();
+    let mut J = DMatrix::zeros(6, model.nv);
+    let mut report: Vec<(&str, usize)> = Vec::new();
+
+    report.push((
+        "forward_kinematics + crba + factor_mass_matrix",
+        allocations(|| {
+            forward_kinematics(&model, &mut d, &xi);
+            crba(&model, &mut d);
+            factor_mass_matrix(&mut d).unwrap();
+        }),
+    ));
+    report.push(("algorithms::forward_dynamics", allocations(|| forward_dynamics(&model, &mut d, &xi, &zeta, &tau, &mut out).unwrap())));
+    report.push((
+        "rnea (Terms::ALL, with zeta_dot)",
+        allocations(|| {
+            forward_kinematics(&model, &mut d, &xi);
+            rnea(&model, &mut d, &zeta, Some(&tau), Terms::ALL, &mut out);
+        }),
+    ));
+    report.push((
+        "frame_jacobian",
+        allocations(|| {
+            forward_kinematics(&model, &mut d, &xi);
+            frame_jacobian(&model, &d, ee, &mut J);
+        }),
+    ));
+    report.push((
+        "frame_bias_acceleration",
+        allocations(|| {
+            forward_kinematics(&model, &mut d, &xi);
+            forward_velocity(&model, &mut d, &zeta);
+            std::hint::black_box(frame_bias_acceleration(&model, &mut d, ee));
+        }),
+    ));
+
+    let ctrl = study_controller(&model);
+    let mut cd = ctrl.data(&model);
+    let a: Vec<Vec<f64>> = ctrl.dims.iter().map(|&n| rng.vec(n, -1.0, 1.0)).collect();
+    report.push((
+        "Controller::prepare + Controller::solve",
+        allocations(|| {
+            ctrl.prepare(&model, &mut d, &mut cd, &xi, &zeta).unwrap();
+            let refs: [&[f64]; 3] = [&a[0], &a[1], &a[2]];
+            ctrl.solve(&mut cd, &refs);
+        }),
+    ));
+
+    cd.form_projectors = false; // as in the native simulator: N_i applied factor by factor
+    report.push((
+        "Controller::prepare + solve (form_projectors off)",
+        allocations(|| {
+            ctrl.prepare(&model, &mut d, &mut cd, &xi, &zeta).unwrap();
+            let refs: [&[f64]; 3] = [&a[0], &a[1], &a[2]];
+            ctrl.solve(&mut cd, &refs);
+        }),
+    ));
+
+    let mut pd = Data::new(&plant);
+    for (name, method) in [("algorithms::step (Euler)", Integrator::Euler), ("algorithms::step (RK4)", Integrator::Rk4), ("algorithms::step (EulerExp)", Integrator::EulerExp)] {
+        let (mut x, mut z) = (xi.clone(), zeta.clone());
+        report.push((name, allocations(|| step(&plant, &mut pd, &mut x, &mut z, &tau, 0.01, method).unwrap())));
+    }
+
+    let (plant, estimate) = (Arc::new(plant), Arc::new(model));
+    for (name, gsta, method) in [
+        ("sim::SimState::step (GSTA, Euler)", true, Integrator::Euler),
+        ("sim::SimState::step (PD, RK4)", false, Integrator::Rk4),
+    ] {
+        let mut sim = study_sim(plant.clone(), estimate.clone(), gsta, 100, method);
+        report.push((name, allocations(|| assert!(sim.step(), "{:?}", sim.status))));
+    }
+
+    for (name, n) in &report {
+        eprintln!("{name:<50} {n} allocations in 10 calls");
+    }
+    let bad: Vec<_> = report.iter().filter(|(_, n)| *n > 0).collect();
+    assert!(bad.is_empty(), "these allocate after warm-up: {bad:?}");
+}
