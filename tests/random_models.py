@@ -87,10 +87,15 @@ def random_model_dict(
     fluid_density: float = 1000.0,
     n_frames: int = 2,
     n_thrusters: int = 3,
+    dfs: bool = False,
 ) -> dict:
     """A random valid model dict of api.md's schema.
 
     - ``tree``: random parents (``parent[i]`` uniform in ``0..i-1``) or a serial chain.
+    - ``dfs``: with ``tree``, draw the tree in depth-first preorder instead: link ``i``'s
+      parent is uniform among the ancestors-or-self of link ``i - 1``, so every subtree
+      occupies a contiguous index range (the joint order Pinocchio requires). Off by
+      default, which keeps the random stream of existing seeds unchanged.
     - ``added_mass``: random SPD 6x6 added mass per link, or none (key omitted).
     - ``damping``: ``"mixed"`` (each link at random: slender_cylinder, diagonal or none),
       ``"slender_cylinder"``, ``"diagonal"``, or ``"none"`` / ``None`` / ``False``.
@@ -108,6 +113,7 @@ def random_model_dict(
     links = []
     names = [f"link_{i}" for i in range(n_links)]
     names[0] = "base"
+    parents = [-1]  # parent index of every link drawn so far
     for i in range(n_links):
         mass = float(rng.uniform(0.5, 5.0))
         link: dict = {"name": names[i]}
@@ -115,7 +121,16 @@ def random_model_dict(
             link["parent"] = None
             link["joint"] = None
         else:
-            parent = int(rng.integers(0, i)) if tree else i - 1
+            if not tree:
+                parent = i - 1
+            elif dfs:
+                path = [i - 1]  # link i-1 and its ancestors
+                while parents[path[-1]] >= 0:
+                    path.append(parents[path[-1]])
+                parent = path[int(rng.integers(0, len(path)))]
+            else:
+                parent = int(rng.integers(0, i))
+            parents.append(parent)
             link["parent"] = names[parent]
             link["joint"] = {
                 "axis": random_unit(rng).tolist(),

@@ -284,7 +284,7 @@ pub fn run_batch(py: Python<'_>, simulators: Vec<Bound<'_, PySimulator>>, thread
     }
     let mut refs: Vec<&mut SimState> = guards.iter_mut().map(|g| &mut **g).collect();
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads.unwrap_or(0))
+        .num_threads(threads.unwrap_or(0).min(simulators.len()))
         .build()
         .map_err(|e| PyValueError::new_err(format!("threads: {e}")))?;
     native(py, || {
