@@ -16,10 +16,11 @@ from __future__ import annotations
 import numpy as np
 
 from . import quaternion as quat
+from .reference import integrate as _reference
 
 __all__ = ["INTEGRATORS", "configuration_rate", "step"]
 
-INTEGRATORS = ("euler", "rk4", "euler_exp")
+INTEGRATORS = tuple(_reference.INTEGRATORS)
 
 
 def configuration_rate(xi: np.ndarray, zeta: np.ndarray) -> np.ndarray:
@@ -32,40 +33,14 @@ def configuration_rate(xi: np.ndarray, zeta: np.ndarray) -> np.ndarray:
     return xi_dot
 
 
-def _normalized(xi: np.ndarray) -> np.ndarray:
-    xi[3:7] /= np.linalg.norm(xi[3:7])
-    return xi
-
-
-def step(plant, xi, zeta, tau, dt: float, integrator: str = "euler", zeta_dot=None):
+def step(plant, xi, zeta, tau, dt: float, integrator: str = "euler"):
     """One step of ``integrator``; returns the new ``(xi, zeta)``.
 
-    ``zeta_dot`` at the start of the step may be passed in if already known.
+    The math is that of :mod:`uvms_osc.reference.integrate` (one implementation, used with
+    any model that has ``configuration_rate`` and ``forward_dynamics``).
     """
-    xi = np.asarray(xi, dtype=float)
-    zeta = np.asarray(zeta, dtype=float)
-    if integrator == "euler":
-        a = plant.forward_dynamics(xi, zeta, tau) if zeta_dot is None else zeta_dot
-        return _normalized(xi + dt * configuration_rate(xi, zeta)), zeta + dt * a
-    if integrator == "euler_exp":
-        a = plant.forward_dynamics(xi, zeta, tau) if zeta_dot is None else zeta_dot
-        q = xi[3:7]
-        xi_new = np.empty_like(xi)
-        xi_new[0:3] = xi[0:3] + dt * (quat.to_matrix(q) @ zeta[0:3])
-        xi_new[3:7] = quat.multiply(q, quat.exp(dt * zeta[3:6]))
-        xi_new[7:] = xi[7:] + dt * zeta[6:]
-        return _normalized(xi_new), zeta + dt * a
-    if integrator == "rk4":
-        def f(x, z):
-            return configuration_rate(x, z), plant.forward_dynamics(x, z, tau)
-
-        k1x, k1z = configuration_rate(xi, zeta), (
-            plant.forward_dynamics(xi, zeta, tau) if zeta_dot is None else zeta_dot
-        )
-        k2x, k2z = f(xi + 0.5 * dt * k1x, zeta + 0.5 * dt * k1z)
-        k3x, k3z = f(xi + 0.5 * dt * k2x, zeta + 0.5 * dt * k2z)
-        k4x, k4z = f(xi + dt * k3x, zeta + dt * k3z)
-        xi_new = xi + dt / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
-        zeta_new = zeta + dt / 6.0 * (k1z + 2.0 * k2z + 2.0 * k3z + k4z)
-        return _normalized(xi_new), zeta_new
-    raise ValueError(f"integrator: expected one of {INTEGRATORS}, got {integrator!r}")
+    try:
+        method = _reference.INTEGRATORS[integrator]
+    except KeyError:
+        raise ValueError(f"integrator: expected one of {INTEGRATORS}, got {integrator!r}") from None
+    return method(plant, np.asarray(xi, dtype=float), np.asarray(zeta, dtype=float), tau, dt)
