@@ -79,6 +79,20 @@ class PoseReference:
         for name in ("velocity", "angular_velocity", "acceleration", "angular_acceleration"):
             object.__setattr__(self, name, _vec(getattr(self, name), 3, name))
 
+    @classmethod
+    def _trusted(cls, position, quaternion, velocity, angular_velocity, acceleration,
+                 angular_acceleration) -> "PoseReference":
+        """Build from float arrays already known to be finite and of the right shapes (the
+        trajectory classes' hot path); only the quaternion normalisation of ``__post_init__``
+        is kept."""
+        self = object.__new__(cls)
+        for name, value in (("position", position), ("velocity", velocity),
+                            ("angular_velocity", angular_velocity), ("acceleration", acceleration),
+                            ("angular_acceleration", angular_acceleration)):
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "quaternion", quaternion / np.linalg.norm(quaternion))
+        return self
+
     @property
     def twist(self) -> np.ndarray:
         """``[p_dot^I; w^I]`` (6,)."""
@@ -174,16 +188,16 @@ class MinJerkWaypoints:
     def evaluate(self, t: float) -> PoseReference:
         times = self.times
         if t <= times[0] or times.size == 1:
-            return PoseReference(self.positions[0], self.quaternions[0])
+            return self._rest(0)
         if t >= times[-1]:
-            return PoseReference(self.positions[-1], self.quaternions[-1])
+            return self._rest(-1)
         k = int(np.searchsorted(times, t, side="right")) - 1
         T = times[k + 1] - times[k]
         s, ds, dds = min_jerk((t - times[k]) / T)
         s_dot, s_ddot = ds / T, dds / (T * T)
         dp = self.positions[k + 1] - self.positions[k]
         r = self.rotation_vectors[k]
-        return PoseReference(
+        return PoseReference._trusted(
             position=self.positions[k] + s * dp,
             quaternion=quat.multiply(quat.exp(s * r), self.quaternions[k]),
             velocity=s_dot * dp,
@@ -191,6 +205,10 @@ class MinJerkWaypoints:
             acceleration=s_ddot * dp,
             angular_acceleration=s_ddot * r,
         )
+
+    def _rest(self, k: int) -> PoseReference:
+        z = np.zeros(3)
+        return PoseReference._trusted(self.positions[k].copy(), self.quaternions[k], z, z.copy(), z.copy(), z.copy())
 
     def to_dict(self) -> dict:
         """Plain-data description (times, positions, quaternions), e.g. for a Rust mirror."""

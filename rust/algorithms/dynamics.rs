@@ -58,6 +58,38 @@ pub fn solve_mass_matrix(L: &DMatrix<f64>, x: &mut [f64]) {
     }
 }
 
+/// `M^-1 = L^-T L^-1` from the Cholesky factor: the triangular inverse into `Linv`, then the
+/// symmetric product into `out` (n^3/3 multiply-adds, against n^3 for n solves).
+pub fn inverse_from_cholesky(L: &DMatrix<f64>, Linv: &mut DMatrix<f64>, out: &mut DMatrix<f64>) {
+    let n = L.nrows();
+    let l = L.as_slice();
+    let li = Linv.as_mut_slice();
+    li.fill(0.0);
+    // Column j of L^-1 by forward substitution on e_j (column-major: x[r + n c]).
+    for j in 0..n {
+        li[j + n * j] = 1.0 / l[j + n * j];
+        for i in (j + 1)..n {
+            let mut s = 0.0;
+            for k in j..i {
+                s += l[i + n * k] * li[k + n * j];
+            }
+            li[i + n * j] = -s / l[i + n * i];
+        }
+    }
+    let li = Linv.as_slice();
+    let o = out.as_mut_slice();
+    for j in 0..n {
+        for i in 0..=j {
+            // Minv[i, j] = sum_{k >= j} Linv[k, i] Linv[k, j]  (Linv lower, so k >= max(i, j) = j)
+            let ci = &li[i * n + j..(i + 1) * n];
+            let cj = &li[j * n + j..(j + 1) * n];
+            let v: f64 = ci.iter().zip(cj).map(|(a, b)| a * b).sum();
+            o[i + n * j] = v;
+            o[j + n * i] = v;
+        }
+    }
+}
+
 /// `zeta_dot = M^-1 (tau - n)` into `out`.
 pub fn forward_dynamics(model: &Model, data: &mut Data, xi: &[f64], zeta: &[f64], tau: &[f64], out: &mut [f64]) -> Result<()> {
     forward_kinematics(model, data, xi);

@@ -5,67 +5,106 @@
 use nalgebra::{DMatrix, DVector};
 
 /// Decomposes the symmetric `a` (overwritten) into `a = v diag(w) v^T`.
-/// `v` must be `n x n`, `w` length `n`. Eigenvalues are not sorted.
-pub fn jacobi_eigen(a: &mut DMatrix<f64>, v: &mut DMatrix<f64>, w: &mut DVector<f64>) {
+/// `v` must be `n x n`, `w` length `n`. Eigenvalues are not sorted. Only the upper triangle
+/// of `a` is read, and `a` is left in an unspecified state.
+///
+/// Cyclic Jacobi with the rotation and the thresholds of the classic formulation (Rutishauser
+/// 1971; Press et al., "Numerical Recipes", sec. 11.1): each rotation updates the two
+/// diagonal entries in closed form and only the off-diagonal entries of rows/columns `p` and
+/// `q`; in the first sweeps, small entries are skipped, and later an entry is zeroed when it
+/// no longer changes either diagonal entry in floating point.
+pub fn jacobi_eigen(a: &mut DMatrix<f64>, v: &mut DMatrix<f64>, w: &mut DVector<f64>) -> usize {
     let n = a.nrows();
     v.fill_with_identity();
     let A = a.as_mut_slice(); // column-major: A[r + n c]
     let V = v.as_mut_slice();
-    let fro2: f64 = A.iter().map(|x| x * x).sum();
-    // Stop when the off-diagonal mass is below (1e-16 |A|_F)^2: further rotations change
-    // the eigenvalues by less than rounding.
-    let tol2 = fro2 * 1e-32;
-    for _sweep in 0..64 {
+    let W = w.as_mut_slice();
+    assert!(A.len() == n * n && V.len() == n * n && W.len() >= n, "jacobi_eigen: shapes");
+    let mut norm2 = 0.0;
+    for c in 0..n {
+        W[c] = A[c + n * c];
+        norm2 += W[c] * W[c];
+        for r in 0..c {
+            norm2 += 2.0 * A[r + n * c] * A[r + n * c];
+        }
+    }
+    // An entry below f64::EPSILON |A|_F changes no eigenvalue beyond the backward error of any
+    // symmetric eigensolver, so it is dropped; this stops the sweeps from polishing the
+    // numerically zero block of a rank-deficient Phi_i.
+    let negligible = f64::EPSILON * 0.5 * norm2.sqrt();
+    let mut sweeps = 0;
+    for sweep in 0..64 {
+        sweeps = sweep;
         let mut off = 0.0;
         for q in 1..n {
             for p in 0..q {
-                off += A[p + n * q] * A[p + n * q];
+                off += A[p + n * q].abs();
             }
         }
-        if off <= tol2 || off == 0.0 {
+        if off == 0.0 {
             break;
         }
+        let skip_below = if sweep < 3 { 0.2 * off / (n * n) as f64 } else { 0.0 };
         for q in 1..n {
             for p in 0..q {
                 let apq = A[p + n * q];
-                if apq * apq <= tol2 * 1e-4 {
+                let g = 100.0 * apq.abs();
+                if apq.abs() <= negligible || (sweep > 3 && W[p].abs() + g == W[p].abs() && W[q].abs() + g == W[q].abs()) {
+                    A[p + n * q] = 0.0;
                     continue;
                 }
-                let app = A[p + n * p];
-                let aqq = A[q + n * q];
-                // Rotation that annihilates a[p][q] (Golub & Van Loan, Alg. 8.5.1).
-                let theta = (aqq - app) / (2.0 * apq);
-                let t = if theta == 0.0 { 1.0 } else { theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt()) };
-                let c = 1.0 / (t * t + 1.0).sqrt();
+                if apq.abs() <= skip_below || apq == 0.0 {
+                    continue;
+                }
+                let h = W[q] - W[p];
+                let t = if h.abs() + g == h.abs() {
+                    apq / h
+                } else {
+                    let theta = 0.5 * h / apq;
+                    let t = 1.0 / (theta.abs() + (1.0 + theta * theta).sqrt());
+                    if theta < 0.0 {
+                        -t
+                    } else {
+                        t
+                    }
+                };
+                let c = 1.0 / (1.0 + t * t).sqrt();
                 let s = t * c;
-                // columns p and q
-                for k in 0..n {
-                    let akp = A[k + n * p];
-                    let akq = A[k + n * q];
-                    A[k + n * p] = c * akp - s * akq;
-                    A[k + n * q] = s * akp + c * akq;
-                }
-                // rows p and q
-                for k in 0..n {
-                    let apk = A[p + n * k];
-                    let aqk = A[q + n * k];
-                    A[p + n * k] = c * apk - s * aqk;
-                    A[q + n * k] = s * apk + c * aqk;
-                }
+                let tau = s / (1.0 + c);
+                let dh = t * apq;
+                W[p] -= dh;
+                W[q] += dh;
                 A[p + n * q] = 0.0;
-                A[q + n * p] = 0.0;
-                for k in 0..n {
-                    let vkp = V[k + n * p];
-                    let vkq = V[k + n * q];
-                    V[k + n * p] = c * vkp - s * vkq;
-                    V[k + n * q] = s * vkp + c * vkq;
+                // Only the upper triangle (row < column) is kept up to date.
+                // SAFETY: p < q < n and k < n index within the n * n slices (asserted above).
+                unsafe {
+                    let rot = |x: f64, y: f64| (x - s * (y + x * tau), y + s * (x - y * tau));
+                    for k in 0..p {
+                        let (x, y) = rot(*A.get_unchecked(k + n * p), *A.get_unchecked(k + n * q));
+                        *A.get_unchecked_mut(k + n * p) = x;
+                        *A.get_unchecked_mut(k + n * q) = y;
+                    }
+                    for k in (p + 1)..q {
+                        let (x, y) = rot(*A.get_unchecked(p + n * k), *A.get_unchecked(k + n * q));
+                        *A.get_unchecked_mut(p + n * k) = x;
+                        *A.get_unchecked_mut(k + n * q) = y;
+                    }
+                    for k in (q + 1)..n {
+                        let (x, y) = rot(*A.get_unchecked(p + n * k), *A.get_unchecked(q + n * k));
+                        *A.get_unchecked_mut(p + n * k) = x;
+                        *A.get_unchecked_mut(q + n * k) = y;
+                    }
+                    for k in 0..n {
+                        let vkp = *V.get_unchecked(k + n * p);
+                        let vkq = *V.get_unchecked(k + n * q);
+                        *V.get_unchecked_mut(k + n * p) = vkp - s * (vkq + vkp * tau);
+                        *V.get_unchecked_mut(k + n * q) = vkq + s * (vkp - vkq * tau);
+                    }
                 }
             }
         }
     }
-    for i in 0..n {
-        w[i] = A[i + n * i];
-    }
+    sweeps
 }
 
 #[cfg(test)]

@@ -13,7 +13,7 @@
 use super::eigen::jacobi_eigen;
 use super::small;
 use super::task::TaskKind;
-use crate::algorithms::{crba, factor_mass_matrix, forward_kinematics, forward_velocity, rnea, solve_mass_matrix, Terms};
+use crate::algorithms::{crba, factor_mass_matrix, forward_kinematics, forward_velocity, inverse_from_cholesky, rnea, Terms};
 use crate::data::Data;
 use crate::error::{Error, Result};
 use crate::model::Model;
@@ -52,6 +52,7 @@ pub struct ControllerData {
     /// `M^-1` of the estimate.
     pub Minv: DMatrix<f64>,
     // scratch
+    Linv: DMatrix<f64>,
     P: DMatrix<f64>,
     PJt: Vec<DMatrix<f64>>,
     JP: Vec<DMatrix<f64>>,
@@ -113,6 +114,7 @@ impl Controller {
             tau: DVector::zeros(nv),
             n: DVector::zeros(nv),
             Minv: DMatrix::zeros(nv, nv),
+            Linv: DMatrix::zeros(nv, nv),
             P: DMatrix::zeros(nv, nv),
             PJt: per(&|d| DMatrix::zeros(nv, d)),
             JP: per(&|d| DMatrix::zeros(d, nv)),
@@ -145,14 +147,7 @@ impl Controller {
         crba(model, data);
         factor_mass_matrix(data)?;
         rnea(model, data, zeta, None, Terms::ALL, cd.n.as_mut_slice());
-        // M^-1, column by column from the Cholesky factor.
-        let nv = model.nv;
-        for c in 0..nv {
-            let mut col = cd.Minv.column_mut(c);
-            col.fill(0.0);
-            col[c] = 1.0;
-            solve_mass_matrix(&data.L, col.as_mut_slice());
-        }
+        inverse_from_cholesky(&data.L, &mut cd.Linv, &mut cd.Minv);
         Ok(())
     }
 
@@ -169,17 +164,8 @@ impl Controller {
             cd.J[i].transpose_to(&mut cd.Jt[i]);
             // PJt = P_i J_i^T ; Phi_i = J_i P_i J_i^T.
             small::gemm(&mut cd.PJt[i], 1.0, &cd.P, &cd.Jt[i], 0.0);
-            small::gemm_tn(&mut cd.phi[i], &cd.Jt[i], &cd.PJt[i]);
-            {
-                let phi = &mut cd.phi[i];
-                for p in 0..d {
-                    for q in (p + 1)..d {
-                        let m = 0.5 * (phi[(p, q)] + phi[(q, p)]);
-                        phi[(p, q)] = m;
-                        phi[(q, p)] = m;
-                    }
-                }
-            }
+            // Symmetric by construction (P_i is): the upper triangle is computed and mirrored.
+            small::gemm_tn_sym(&mut cd.phi[i], &cd.Jt[i], &cd.PJt[i]);
             jacobi_eigen(&mut cd.phi[i], &mut cd.vraw[i], &mut cd.wraw[i]);
             // Sort by decreasing eigenvalue; fix each eigenvector's sign so that its largest
             // component is positive (a deterministic, comparable basis).
@@ -250,7 +236,7 @@ impl Controller {
                 }
                 // P_{i+1} = P_i - (P_i J_i^T) Lambda_i (P_i J_i^T)^T
                 small::gemm(&mut cd.tmp_nd[i], 1.0, &cd.PJt[i], &cd.Lambda[i], 0.0);
-                small::gemm(&mut cd.P, -1.0, &cd.tmp_nd[i], &cd.JP[i], 1.0);
+                small::gemm_sym_update(&mut cd.P, -1.0, &cd.tmp_nd[i], &cd.JP[i]);
             }
         }
         cd.tau.copy_from(&cd.s);

@@ -35,22 +35,55 @@ pub fn gemm(out: &mut DMatrix<f64>, alpha: f64, a: &DMatrix<f64>, b: &DMatrix<f6
     }
 }
 
-/// `out = a^T b` (column dots).
+/// `out += alpha a b` where the result is known to be symmetric: only the upper triangle is
+/// computed, then mirrored (half the multiply-adds of [`gemm`]).
 #[inline]
-pub fn gemm_tn(out: &mut DMatrix<f64>, a: &DMatrix<f64>, b: &DMatrix<f64>) {
-    let (k, m) = a.shape();
-    let n = b.ncols();
-    debug_assert_eq!(b.nrows(), k);
+pub fn gemm_sym_update(out: &mut DMatrix<f64>, alpha: f64, a: &DMatrix<f64>, b: &DMatrix<f64>) {
+    let (m, k) = a.shape();
+    debug_assert_eq!(out.shape(), (m, m));
+    debug_assert_eq!(b.shape(), (k, m));
     let A = a.as_slice();
     let B = b.as_slice();
-    for j in 0..n {
+    let O = out.as_mut_slice();
+    for j in 0..m {
+        let oc = &mut O[j * m..j * m + j + 1];
         let bc = &B[j * k..(j + 1) * k];
-        for i in 0..m {
-            let ac = &A[i * k..(i + 1) * k];
-            out[(i, j)] = ac.iter().zip(bc).map(|(x, y)| x * y).sum();
+        for (p, &bv) in bc.iter().enumerate() {
+            if bv == 0.0 {
+                continue;
+            }
+            let s = alpha * bv;
+            for (o, &x) in oc.iter_mut().zip(&A[p * m..p * m + j + 1]) {
+                *o += s * x;
+            }
+        }
+    }
+    for j in 0..m {
+        for i in (j + 1)..m {
+            O[i + j * m] = O[j + i * m];
         }
     }
 }
+
+/// `out = a^T b`, known to be symmetric (`a^T b = b^T a`): upper triangle by column dots,
+/// then mirrored.
+#[inline]
+pub fn gemm_tn_sym(out: &mut DMatrix<f64>, a: &DMatrix<f64>, b: &DMatrix<f64>) {
+    let (k, m) = a.shape();
+    let A = a.as_slice();
+    let B = b.as_slice();
+    let O = out.as_mut_slice();
+    for j in 0..m {
+        let bc = &B[j * k..(j + 1) * k];
+        for i in 0..=j {
+            let ac = &A[i * k..(i + 1) * k];
+            let v: f64 = ac.iter().zip(bc).map(|(x, y)| x * y).sum();
+            O[i + j * m] = v;
+            O[j + i * m] = v;
+        }
+    }
+}
+
 
 /// `y = alpha a x + beta y`.
 #[inline]

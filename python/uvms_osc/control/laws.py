@@ -150,9 +150,14 @@ class GSTA(TaskLaw):
         self._ensure_state(error.size)
         s = error_rate + self.Omega * error  # (26)
         self.sigma = s
-        self.v_dot = -self.B * self.phi2(s)  # (28), integrator
+        # phi1, phi2 of (25) with the smooth sign evaluated once (same values as phi1()/phi2())
+        sg = np.tanh(s / self.eps)
+        sq = np.sqrt(np.abs(s)) * sg
+        phi1 = sq + self.L * s
+        phi2 = 0.5 * sg + 1.5 * self.L * sq + self.L * self.L * s
+        self.v_dot = -self.B * phi2  # (28), integrator
         x_ddot_r = x_ddot_d - self.Omega * error_rate
-        return -self.A * self.phi1(s) + self.v + x_ddot_r  # (28)
+        return -self.A * phi1 + self.v + x_ddot_r  # (28)
 
     def advance(self, dt, controllable_basis=None):
         if self.v_dot is None:
