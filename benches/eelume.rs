@@ -7,7 +7,9 @@
 //! - `forward_dynamics`: kinematics, crba, Cholesky, rnea, solve
 //! - `frame_jacobian`: forward_kinematics + frame_jacobian of the end-effector
 //! - `osc_torque`: Controller::prepare + Controller::solve, tasks base, end-effector, joints
-//!   (nominal model, projectors formed as in the Python API)
+//!   (nominal model; `Projectors::Skip`, as the simulator and the Python API run it: the
+//!   Python output forms `N_i` only when they are read)
+//! - `osc_torque_projectors`: the same with `Projectors::Form` (every `N_i` formed)
 //! - `closed_loop_step`: one study step, `SimState::step` (references, GSTA laws, controller
 //!   on the nominal estimate, perturbed plant, Euler dt = 0.01 s, recording)
 //! - `eigen_6x6`, `eigen_8x8`: symmetric_eigen (the controller's solver) of the study's Phi_2 (end-effector) and Phi_3
@@ -34,6 +36,7 @@ use uvms_osc_core::algorithms::{
     crba, forward_dynamics, forward_kinematics, frame_jacobian, rnea, Integrator, Terms,
 };
 use uvms_osc_core::control::eigen::symmetric_eigen;
+use uvms_osc_core::control::Projectors;
 use uvms_osc_core::Data;
 
 fn benches(c: &mut Criterion) {
@@ -86,21 +89,28 @@ fn benches(c: &mut Criterion) {
 
     let ctrl = study_controller(&model);
     let mut cd = ctrl.data(&model);
-    let a: Vec<Vec<f64>> = ctrl.dims.iter().map(|&n| rng.vec(n, -1.0, 1.0)).collect();
-    let refs: Vec<&[f64]> = a.iter().map(|x| x.as_slice()).collect();
+    let a: Vec<f64> = rng.vec(ctrl.total_dim(), -1.0, 1.0);
     g.bench_function("osc_torque", |b| {
         b.iter(|| {
             ctrl.prepare(&model, &mut d, &mut cd, black_box(&xi), black_box(&zeta)).unwrap();
-            ctrl.solve(&mut cd, black_box(&refs));
+            ctrl.solve(&mut cd, black_box(&a), Projectors::Skip);
             black_box(cd.tau[0])
+        })
+    });
+    g.bench_function("osc_torque_projectors", |b| {
+        b.iter(|| {
+            ctrl.prepare(&model, &mut d, &mut cd, black_box(&xi), black_box(&zeta)).unwrap();
+            ctrl.solve(&mut cd, black_box(&a), Projectors::Form);
+            black_box(cd.N[2][(0, 0)])
         })
     });
 
     // Phi_i = J_i M^-1 N_i J_i^T of the study at THETA0 (M^-1 N_i is symmetric).
     ctrl.prepare(&model, &mut d, &mut cd, &xi, &zeta).unwrap();
-    ctrl.solve(&mut cd, &refs);
+    ctrl.solve(&mut cd, &a, Projectors::Form);
     let phi = |i: usize| {
-        let p = &cd.J[i] * &cd.Minv * &cd.N[i] * cd.J[i].transpose();
+        let J = cd.jacobian(i);
+        let p = &J * &cd.Minv * &cd.N[i] * J.transpose();
         (&p + p.transpose()) * 0.5
     };
     for (name, i) in [("eigen_6x6", 1), ("eigen_8x8", 2)] {

@@ -24,6 +24,7 @@ use uvms_osc_core::algorithms::{
     crba, forward_dynamics, forward_kinematics, frame_jacobian, rnea, Integrator, Terms,
 };
 use uvms_osc_core::control::eigen::symmetric_eigen;
+use uvms_osc_core::control::Projectors;
 use uvms_osc_core::Data;
 
 /// The only function callgrind counts (`--toggle-collect='*run_kernel*'`).
@@ -35,7 +36,7 @@ fn run_kernel(n: usize, f: &mut dyn FnMut()) {
 }
 
 const IDS: &str = "mass_matrix bias_forces damping forward_dynamics frame_jacobian osc_torque \
-                   eigen_6x6 eigen_8x8 closed_loop_step";
+                   osc_torque_projectors eigen_6x6 eigen_8x8 closed_loop_step";
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).filter(|a| a != "--bench").collect();
@@ -54,8 +55,7 @@ fn main() {
     let mut J = DMatrix::zeros(6, model.nv);
     let ctrl = study_controller(&model);
     let mut cd = ctrl.data(&model);
-    let a: Vec<Vec<f64>> = ctrl.dims.iter().map(|&n| rng.vec(n, -1.0, 1.0)).collect();
-    let refs: Vec<&[f64]> = a.iter().map(|x| x.as_slice()).collect();
+    let a: Vec<f64> = rng.vec(ctrl.total_dim(), -1.0, 1.0);
     match id.as_str() {
         "mass_matrix" => run_kernel(n, &mut || {
             forward_kinematics(&model, &mut d, black_box(&xi));
@@ -84,14 +84,20 @@ fn main() {
         }),
         "osc_torque" => run_kernel(n, &mut || {
             ctrl.prepare(&model, &mut d, &mut cd, black_box(&xi), black_box(&zeta)).unwrap();
-            ctrl.solve(&mut cd, black_box(&refs));
+            ctrl.solve(&mut cd, black_box(&a), Projectors::Skip);
             black_box(cd.tau[0]);
+        }),
+        "osc_torque_projectors" => run_kernel(n, &mut || {
+            ctrl.prepare(&model, &mut d, &mut cd, black_box(&xi), black_box(&zeta)).unwrap();
+            ctrl.solve(&mut cd, black_box(&a), Projectors::Form);
+            black_box(cd.N[2][(0, 0)]);
         }),
         "eigen_6x6" | "eigen_8x8" => {
             ctrl.prepare(&model, &mut d, &mut cd, &xi, &zeta).unwrap();
-            ctrl.solve(&mut cd, &refs);
+            ctrl.solve(&mut cd, &a, Projectors::Form);
             let i = if id == "eigen_6x6" { 1 } else { 2 };
-            let p = &cd.J[i] * &cd.Minv * &cd.N[i] * cd.J[i].transpose();
+            let J = cd.jacobian(i);
+            let p = &J * &cd.Minv * &cd.N[i] * J.transpose();
             let Phi = (&p + p.transpose()) * 0.5;
             let m = Phi.nrows();
             let (mut A, mut V, mut w) = (Phi.clone(), DMatrix::zeros(m, m), DVector::zeros(m));

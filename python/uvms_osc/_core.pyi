@@ -9,13 +9,14 @@ from numpy.typing import ArrayLike, NDArray
 from typing_extensions import Self
 
 from .actuators import Allocation
-from .control.output import ControlOutput
+from .control.output import CoreControlOutput
 from .simulation import SimulationResult
 
 __all__ = [
     "ModelError",
     "Model",
     "TaskPriorityController",
+    "ControlFactors",
     "Simulator",
     "ThrusterAllocator",
     "run_batch",
@@ -148,7 +149,25 @@ class TaskPriorityController:
     def dims(self) -> list[int]: ...
     def compute(
         self, xi: ArrayLike, zeta: ArrayLike, accelerations: Sequence[ArrayLike]
-    ) -> ControlOutput: ...
+    ) -> CoreControlOutput:
+        """A :class:`~uvms_osc.control.output.ControlOutput` (its subclass
+        ``CoreControlOutput``): ``tau`` and ``ranks`` at once, the other fields converted
+        from a copy of the factors on first access."""
+
+@final
+class ControlFactors:
+    """Copies of the factors of one ``compute`` (the stacked ``J^T``, ``M^-1 N_i J_i^T``,
+    ``Lambda_i``, the eigen-decompositions of ``Phi_i``, ranks, weights, ``tau_i``), held by a
+    ``CoreControlOutput``; each method converts one of its fields. Not constructible from
+    Python."""
+
+    def task_torques(self) -> list[NDArray[np.float64]]: ...
+    def projectors(self) -> list[NDArray[np.float64]]:
+        """``N_i`` (eq. 9), formed from the factors."""
+    def task_inertias(self) -> list[NDArray[np.float64]]: ...
+    def controllable_bases(self) -> list[NDArray[np.float64]]: ...
+    def eigenvalues(self) -> list[NDArray[np.float64]]: ...
+    def transition_weights(self) -> list[NDArray[np.float64]]: ...
 
 @final
 class ThrusterAllocator:

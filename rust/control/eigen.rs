@@ -16,9 +16,6 @@
 //! [`cyclic_jacobi`], the previous solver, stays as an independent check in the tests.
 use nalgebra::{DMatrix, DVector};
 
-/// The name the controller imports (rust/control/osc.rs); it is [`symmetric_eigen`].
-pub use self::symmetric_eigen as jacobi_eigen;
-
 /// Decomposes the symmetric `a` (overwritten) into `a = v diag(w) v^T`, `v` orthogonal.
 /// `v` must be `n x n`, `w` length `n`. Eigenvalues are not sorted and the signs of the
 /// eigenvectors are arbitrary (the controller sorts them and fixes the signs). Only the upper

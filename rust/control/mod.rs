@@ -5,7 +5,7 @@ pub mod small;
 pub mod task;
 
 pub use osc::{
-    blend_weight, Controller, ControllerData, RankTransition, DEFAULT_RANK_THRESHOLD,
-    DEFAULT_TRANSITION_WIDTH,
+    blend_weight, form_projectors, Controller, ControllerData, Projectors, RankTransition,
+    DEFAULT_RANK_THRESHOLD, DEFAULT_TRANSITION_WIDTH,
 };
-pub use task::TaskKind;
+pub use task::{TaskColumns, TaskKind};

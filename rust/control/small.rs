@@ -1,109 +1,159 @@
-//! Small dense kernels on column-major `DMatrix` storage, for the task-space products of
-//! the controller (sizes 3..14). They skip exact zeros of the right operand, which makes the
-//! structurally sparse task Jacobians (a base task touches 6 columns, the joint task one
-//! per row) cheap, and they never allocate.
-use nalgebra::{DMatrix, DVector};
+//! Small dense kernels on column-major slices, for the task-space products of the controller
+//! (sizes 3..14). Every kernel takes its shapes once, checks them once, and then runs through
+//! exact chunks (no index is checked inside the loops). They skip exact zeros of the right
+//! operand, which makes the structurally sparse task Jacobians (a base task touches 6 columns,
+//! the joint task one per row) cheap, and they never allocate. Skipping an exact zero term
+//! leaves every finite sum bitwise the same (adding `±0` to a nonzero partial sum is exact, and
+//! a sum that starts at `+0` cannot become `-0`).
+use std::ops::Range;
 
-/// `out = alpha a b + beta out`.
+/// `out = alpha a[:, ks] b[ks, :] + beta out`: `a` is `m x _` (leading dimension m), `b` has
+/// leading dimension `ldb` and `n` columns, `out` is `m x n`; only the rows `ks` of `b` (and
+/// the columns `ks` of `a`) take part, the others being known zeros of `b`.
 #[inline]
-pub fn gemm(out: &mut DMatrix<f64>, alpha: f64, a: &DMatrix<f64>, b: &DMatrix<f64>, beta: f64) {
-    let (m, k) = a.shape();
-    let n = b.ncols();
-    assert!(b.nrows() == k && out.shape() == (m, n), "gemm: shapes");
-    if m == 0 || k == 0 {
-        // (chunks_exact needs a nonzero length; an empty product only scales `out`.)
-        out.iter_mut().for_each(|x| *x = if beta == 0.0 { 0.0 } else { beta * *x });
+#[allow(clippy::too_many_arguments)]
+pub fn gemm(
+    out: &mut [f64],
+    m: usize,
+    n: usize,
+    alpha: f64,
+    a: &[f64],
+    b: &[f64],
+    ldb: usize,
+    ks: Range<usize>,
+    beta: f64,
+) {
+    assert!(
+        out.len() == m * n && ks.end <= ldb && b.len() >= ldb * n && a.len() >= m * ks.end,
+        "gemm: shapes"
+    );
+    if m == 0 || n == 0 {
         return;
     }
-    // Column by column, through exact chunks: no index is checked inside the loops.
-    for (oc, bc) in out.as_mut_slice().chunks_exact_mut(m).zip(b.as_slice().chunks_exact(k)) {
-        if beta == 0.0 {
-            oc.fill(0.0);
-        } else if beta != 1.0 {
-            oc.iter_mut().for_each(|x| *x *= beta);
-        }
-        for (ac, &bv) in a.as_slice().chunks_exact(m).zip(bc) {
+    let a = &a[m * ks.start..m * ks.end];
+    for (oc, bc) in out.chunks_exact_mut(m).zip(b.chunks_exact(ldb)) {
+        scale(oc, beta);
+        for (ac, &bv) in a.chunks_exact(m).zip(&bc[ks.clone()]) {
             if bv == 0.0 {
                 continue;
             }
-            let s = alpha * bv;
-            for (o, &x) in oc.iter_mut().zip(ac) {
-                *o += s * x;
-            }
+            axpy(oc, alpha * bv, ac);
         }
     }
 }
 
-/// `out += alpha a b` where the result is known to be symmetric: only the upper triangle is
-/// computed, then mirrored (half the multiply-adds of [`gemm`]).
+/// `out = beta out`, with `beta = 0` writing exact zeros.
 #[inline]
-pub fn gemm_sym_update(out: &mut DMatrix<f64>, alpha: f64, a: &DMatrix<f64>, b: &DMatrix<f64>) {
-    let (m, k) = a.shape();
-    debug_assert_eq!(out.shape(), (m, m));
-    debug_assert_eq!(b.shape(), (k, m));
-    let A = a.as_slice();
-    let B = b.as_slice();
-    let O = out.as_mut_slice();
-    for j in 0..m {
-        let oc = &mut O[j * m..j * m + j + 1];
-        let bc = &B[j * k..(j + 1) * k];
-        for (p, &bv) in bc.iter().enumerate() {
+fn scale(out: &mut [f64], beta: f64) {
+    if beta == 0.0 {
+        out.fill(0.0);
+    } else if beta != 1.0 {
+        out.iter_mut().for_each(|x| *x *= beta);
+    }
+}
+
+/// `y += s x` over the common length.
+#[inline]
+pub fn axpy(y: &mut [f64], s: f64, x: &[f64]) {
+    for (o, &v) in y.iter_mut().zip(x) {
+        *o += s * v;
+    }
+}
+
+/// `sum_k x[k] y[k]`, in order, starting from `+0`.
+#[inline]
+pub fn dot(x: &[f64], y: &[f64]) -> f64 {
+    let mut s = 0.0;
+    for (&a, &b) in x.iter().zip(y) {
+        s += a * b;
+    }
+    s
+}
+
+/// `out += alpha a b^T` where the result is known to be symmetric, `a` and `b` both `m x k`
+/// (`b` with leading dimension `ldb`): only the upper triangle is computed (row by row of
+/// `b`, gathered), then mirrored (half the multiply-adds of [`gemm`]).
+#[inline]
+pub fn gemm_sym_update(out: &mut [f64], m: usize, k: usize, alpha: f64, a: &[f64], b: &[f64], ldb: usize) {
+    assert!(
+        out.len() == m * m && a.len() >= m * k && ldb >= m && b.len() >= ldb * k.saturating_sub(1) + m,
+        "gemm_sym_update: shapes"
+    );
+    if m == 0 || k == 0 {
+        return;
+    }
+    for (j, oc) in out.chunks_exact_mut(m).enumerate() {
+        let oc = &mut oc[..=j];
+        for (p, ac) in a.chunks_exact(m).take(k).enumerate() {
+            // b^T[p, j] = b[j, p]
+            let bv = b[j + ldb * p];
             if bv == 0.0 {
                 continue;
             }
-            let s = alpha * bv;
-            for (o, &x) in oc.iter_mut().zip(&A[p * m..p * m + j + 1]) {
-                *o += s * x;
-            }
+            axpy(oc, alpha * bv, &ac[..=j]);
         }
     }
+    mirror_upper(out, m);
+}
+
+/// Copies the upper triangle of the `m x m` column-major `out` onto its lower triangle.
+#[inline]
+pub fn mirror_upper(out: &mut [f64], m: usize) {
     for j in 0..m {
         for i in (j + 1)..m {
-            O[i + j * m] = O[j + i * m];
+            out[i + j * m] = out[j + i * m];
         }
     }
 }
 
-/// `out = a^T b`, known to be symmetric (`a^T b = b^T a`): upper triangle by column dots,
-/// then mirrored.
+/// `out = a[ks, :]^T b[ks, :]` (`m x m`), known to be symmetric: upper triangle by column dots
+/// over the rows `ks` (the others being known zeros of `a`), then mirrored. `a` and `b` are
+/// `_ x m` with leading dimension `ld`.
 #[inline]
-pub fn gemm_tn_sym(out: &mut DMatrix<f64>, a: &DMatrix<f64>, b: &DMatrix<f64>) {
-    let (k, m) = a.shape();
-    let A = a.as_slice();
-    let B = b.as_slice();
-    let O = out.as_mut_slice();
-    for j in 0..m {
-        let bc = &B[j * k..(j + 1) * k];
-        for i in 0..=j {
-            let ac = &A[i * k..(i + 1) * k];
-            let v: f64 = ac.iter().zip(bc).map(|(x, y)| x * y).sum();
-            O[i + j * m] = v;
-            O[j + i * m] = v;
+pub fn gemm_tn_sym(out: &mut [f64], m: usize, a: &[f64], b: &[f64], ld: usize, ks: Range<usize>) {
+    assert!(
+        out.len() == m * m && ks.end <= ld && a.len() >= ld * m && b.len() >= ld * m,
+        "gemm_tn_sym: shapes"
+    );
+    for (j, bc) in b.chunks_exact(ld).take(m).enumerate() {
+        let bc = &bc[ks.clone()];
+        for (i, ac) in a.chunks_exact(ld).take(j + 1).enumerate() {
+            let v = dot(&ac[ks.clone()], bc);
+            out[i + j * m] = v;
+            out[j + i * m] = v;
         }
     }
 }
 
-/// `y = alpha a x + beta y`.
+/// `y = alpha a x + beta y`, `a` is `m x k` (`m = y.len()`), `x` has at least `k` entries.
 #[inline]
-pub fn gemv(y: &mut DVector<f64>, alpha: f64, a: &DMatrix<f64>, x: &DVector<f64>, beta: f64) {
-    let (m, k) = a.shape();
-    assert!(y.len() == m && x.len() >= k, "gemv: shapes");
-    let Y = y.as_mut_slice();
-    if beta == 0.0 {
-        Y.fill(0.0);
-    } else if beta != 1.0 {
-        Y.iter_mut().for_each(|v| *v *= beta);
-    }
+pub fn gemv(y: &mut [f64], alpha: f64, a: &[f64], x: &[f64], beta: f64) {
+    let m = y.len();
+    scale(y, beta);
     if m == 0 {
         return;
     }
-    for (ac, &xv) in a.as_slice().chunks_exact(m).zip(x.iter()) {
+    assert!(a.len() % m == 0 && x.len() >= a.len() / m, "gemv: shapes");
+    for (ac, &xv) in a.chunks_exact(m).zip(x) {
         if xv == 0.0 {
             continue;
         }
-        let s = alpha * xv;
-        for (o, &v) in Y.iter_mut().zip(ac) {
-            *o += s * v;
+        axpy(y, alpha * xv, ac);
+    }
+}
+
+/// `y += alpha a[ks, :]^T x[ks]`, `a` is `_ x y.len()` with leading dimension `ld`: each
+/// `y[k]` accumulates its terms `(alpha x[p]) a[p, k]` in order of `p` (the arithmetic of
+/// [`gemv`] on the transpose, term by term).
+#[inline]
+pub fn gemv_t_acc(y: &mut [f64], alpha: f64, a: &[f64], ld: usize, x: &[f64], ks: Range<usize>) {
+    assert!(ks.end <= ld && x.len() >= ks.end && a.len() >= ld * y.len(), "gemv_t_acc: shapes");
+    let x = &x[ks.clone()];
+    for (o, ac) in y.iter_mut().zip(a.chunks_exact(ld)) {
+        let mut s = *o;
+        for (&v, &xv) in ac[ks.clone()].iter().zip(x) {
+            s += (alpha * xv) * v;
         }
+        *o = s;
     }
 }

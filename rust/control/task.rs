@@ -4,7 +4,7 @@ use crate::algorithms::{frame_bias_acceleration, frame_jacobian, frame_pose};
 use crate::data::Data;
 use crate::model::Model;
 use crate::spatial::{attitude_error, rot_to_quat};
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DMatrix;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum TaskKind {
@@ -18,6 +18,15 @@ pub enum TaskKind {
     External(usize),
 }
 
+/// The structure of a task Jacobian `J_i` (d_i x nv), known when the controller is built.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum TaskColumns {
+    /// `J_i` is zero outside these columns.
+    Range(std::ops::Range<usize>),
+    /// `J_i = [0 I]` with the identity starting at this column: row k is `e_{offset + k}`.
+    Select(usize),
+}
+
 impl TaskKind {
     pub fn dim(&self, model: &Model) -> usize {
         match self {
@@ -28,32 +37,53 @@ impl TaskKind {
         }
     }
 
-    /// `J` (dim x nv) and `J_dot zeta` (dim) at the state whose kinematics and velocities are
-    /// in `data`. `J6` is a 6 x nv scratch. Does nothing for `External`.
+    /// Where `J` can be nonzero: the Jacobian of a frame task is zero outside the columns of
+    /// the base and the joints between its link and the base ([`frame_jacobian`] writes only
+    /// those), the joint task is the selection `[0 I_n]`, an external task may fill any column.
+    pub fn columns(&self, model: &Model) -> TaskColumns {
+        match *self {
+            TaskKind::Frame(f) | TaskKind::Position(f) => {
+                let mut end = 6;
+                let mut i = model.frames[f].link;
+                while i != 0 {
+                    end = end.max(Model::dof(i) + 1);
+                    i = model.links[i].parent;
+                }
+                TaskColumns::Range(0..end)
+            }
+            TaskKind::Joint => TaskColumns::Select(6),
+            TaskKind::External(_) => TaskColumns::Range(0..model.nv),
+        }
+    }
+
+    /// `J^T` (nv x dim, column-major: column k is row k of `J`) and `J_dot zeta` (dim) at the
+    /// state whose kinematics and velocities are in `data`. `J6` is a 6 x nv scratch. Does
+    /// nothing for `External`.
     pub fn evaluate(
         &self,
         model: &Model,
         data: &mut Data,
         J6: &mut DMatrix<f64>,
-        J: &mut DMatrix<f64>,
-        Jdz: &mut DVector<f64>,
+        Jt: &mut [f64],
+        Jdz: &mut [f64],
     ) {
+        let nv = model.nv;
         match *self {
-            TaskKind::Frame(f) => {
-                frame_jacobian(model, data, f, J);
-                let a = frame_bias_acceleration(model, data, f);
-                Jdz.copy_from(&a);
-            }
-            TaskKind::Position(f) => {
+            TaskKind::Frame(f) | TaskKind::Position(f) => {
                 frame_jacobian(model, data, f, J6);
-                J.copy_from(&J6.rows(0, 3));
+                let d = Jdz.len();
+                for (k, col) in Jt.chunks_exact_mut(nv).take(d).enumerate() {
+                    for (c, x) in col.iter_mut().enumerate() {
+                        *x = J6[(k, c)];
+                    }
+                }
                 let a = frame_bias_acceleration(model, data, f);
-                Jdz.copy_from(&a.fixed_rows::<3>(0));
+                Jdz.copy_from_slice(&a.as_slice()[..d]);
             }
             TaskKind::Joint => {
-                J.fill(0.0);
+                Jt.fill(0.0);
                 for k in 0..model.n_joints {
-                    J[(k, 6 + k)] = 1.0;
+                    Jt[6 + k + nv * k] = 1.0;
                 }
                 Jdz.fill(0.0);
             }

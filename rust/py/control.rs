@@ -5,15 +5,15 @@
 use super::convert::{mat_arg, mat_out, to_pyerr, vec_arg, vec_out, xi_arg};
 use super::model::PyModel;
 use crate::control::{
-    Controller, ControllerData, RankTransition, TaskKind, DEFAULT_RANK_THRESHOLD, DEFAULT_TRANSITION_WIDTH,
+    form_projectors, Controller, ControllerData, Projectors, RankTransition, TaskColumns, TaskKind,
+    DEFAULT_RANK_THRESHOLD, DEFAULT_TRANSITION_WIDTH,
 };
 use crate::data::Data;
 use crate::model::Model;
-use nalgebra::DMatrix;
-use numpy::PyArray2;
+use nalgebra::{DMatrix, DVector};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::types::PyList;
 use std::sync::{Arc, Mutex};
 
 pub(crate) struct State {
@@ -61,7 +61,7 @@ impl PyController {
         st: &mut State,
         xi: &[f64],
         zeta: &[f64],
-        a: &[Vec<f64>],
+        a: &[f64],
     ) -> PyResult<()> {
         let m = &*self.model;
         let State { data, cd } = st;
@@ -77,16 +77,12 @@ impl PyController {
                 let (_, _, flat) = mat_arg(&J, &format!("tasks[{i}].jacobian()"), Some(*d), Some(m.nv))?;
                 let jd = t.call_method1("bias_acceleration", (self.model_py.bind(py), &xi_a, &z_a))?;
                 let jd = vec_arg(&jd, &format!("tasks[{i}].bias_acceleration()"), *d)?;
-                for r in 0..*d {
-                    for c in 0..m.nv {
-                        cd.J[i][(r, c)] = flat[r * m.nv + c];
-                    }
-                }
-                cd.Jdz[i].copy_from_slice(jd.as_slice()?);
+                cd.jacobian_rows_mut(i).copy_from_slice(&flat);
+                cd.bias_mut(i).copy_from_slice(jd.as_slice()?);
             }
         }
-        let refs: Vec<&[f64]> = a.iter().map(|v| v.as_slice()).collect();
-        super::convert::native(py, || ctrl.solve(cd, &refs))?;
+        // N_i is not formed here: the output forms it from the factors when it is read.
+        super::convert::native(py, || ctrl.solve(cd, a, Projectors::Skip))?;
         Ok(())
     }
 }
@@ -202,9 +198,9 @@ impl PyController {
                 items.len()
             )));
         }
-        let mut a = Vec::with_capacity(r);
+        let mut a = Vec::with_capacity(self.ctrl.total_dim());
         for (i, it) in items.iter().enumerate() {
-            a.push(vec_arg(it, &format!("accelerations[{i}]"), self.ctrl.dims[i])?.as_slice()?.to_vec());
+            a.extend_from_slice(vec_arg(it, &format!("accelerations[{i}]"), self.ctrl.dims[i])?.as_slice()?);
         }
         let mut st = self.state.lock().unwrap_or_else(|e| e.into_inner());
         self.run(py, &mut st, xi, zeta, &a)?;
@@ -247,23 +243,87 @@ impl PyController {
     }
 }
 
-fn basis<'py>(py: Python<'py>, U: &DMatrix<f64>, rank: usize) -> Bound<'py, PyArray2<f64>> {
-    mat_out(py, &U.columns(0, rank).into_owned())
+/// What `compute` hands to `uvms_osc.control.output.CoreControlOutput`: copies of the few
+/// factors of one solve, from which the output's fields are converted (and `N_i` formed, as
+/// `Projectors::Form` would) on first access.
+#[pyclass(name = "ControlFactors", module = "uvms_osc._core", frozen)]
+pub struct PyControlFactors {
+    columns: Vec<TaskColumns>,
+    task_row: Vec<usize>,
+    Jt: DMatrix<f64>,
+    PJt: DMatrix<f64>,
+    Lambda: Vec<DMatrix<f64>>,
+    U: Vec<DMatrix<f64>>,
+    eigenvalues: Vec<DVector<f64>>,
+    weights: Vec<DVector<f64>>,
+    rank: Vec<usize>,
+    tau_i: DMatrix<f64>,
 }
 
+#[pymethods]
+impl PyControlFactors {
+    /// `tau_i` (eq. 17), one (nv,) array per task.
+    fn task_torques<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        PyList::new(py, self.tau_i.column_iter().map(|c| vec_out(py, c.as_slice())))
+    }
+    /// `N_i` (eq. 9), one (nv, nv) array per task, formed from the factors.
+    fn projectors<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let nv = self.Jt.nrows();
+        let dmax = self.U.iter().map(|u| u.nrows()).max().unwrap_or(0);
+        let mut N: Vec<DMatrix<f64>> = self.U.iter().map(|_| DMatrix::identity(nv, nv)).collect();
+        let (mut a, mut b, mut c) = (vec![0.0; nv * dmax], vec![0.0; nv * dmax], vec![0.0; nv * dmax]);
+        py.allow_threads(|| {
+            form_projectors(
+                &self.columns,
+                &self.task_row,
+                &self.Jt,
+                &self.PJt,
+                &self.Lambda,
+                &mut N,
+                &mut a,
+                &mut b,
+                &mut c,
+            )
+        });
+        PyList::new(py, N.iter().map(|n| mat_out(py, n)))
+    }
+    /// `Lambda_i` (eq. 11), one (d_i, d_i) array per task.
+    fn task_inertias<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        PyList::new(py, self.Lambda.iter().map(|l| mat_out(py, l)))
+    }
+    /// The first `m_i` eigenvectors of `Phi_i`, one (d_i, m_i) array per task.
+    fn controllable_bases<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        PyList::new(
+            py,
+            self.U.iter().zip(&self.rank).map(|(u, &m)| mat_out(py, &u.columns(0, m).into_owned())),
+        )
+    }
+    /// All eigenvalues of `Phi_i`, decreasing, one (d_i,) array per task.
+    fn eigenvalues<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        PyList::new(py, self.eigenvalues.iter().map(|e| vec_out(py, e.as_slice())))
+    }
+    /// The weight of each controllable direction in `Lambda_i`, one (m_i,) array per task.
+    fn transition_weights<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        PyList::new(py, self.weights.iter().zip(&self.rank).map(|(w, &m)| vec_out(py, &w.as_slice()[..m])))
+    }
+}
+
+/// A `uvms_osc.control.output.CoreControlOutput`: `tau` and `ranks` now, the other fields from
+/// a copy of the factors when they are first read.
 pub(crate) fn output(py: Python<'_>, ctrl: &Controller, cd: &ControllerData) -> PyResult<PyObject> {
-    let r = ctrl.tasks.len();
-    let kw = PyDict::new(py);
-    kw.set_item("tau", vec_out(py, cd.tau.as_slice()))?;
-    kw.set_item("task_torques", PyList::new(py, (0..r).map(|i| vec_out(py, cd.tau_i[i].as_slice())))?)?;
-    kw.set_item("projectors", PyList::new(py, (0..r).map(|i| mat_out(py, &cd.N[i])))?)?;
-    kw.set_item("task_inertias", PyList::new(py, (0..r).map(|i| mat_out(py, &cd.Lambda[i])))?)?;
-    kw.set_item("ranks", PyList::new(py, cd.rank.iter())?)?;
-    kw.set_item("controllable_bases", PyList::new(py, (0..r).map(|i| basis(py, &cd.U[i], cd.rank[i])))?)?;
-    kw.set_item("eigenvalues", PyList::new(py, (0..r).map(|i| vec_out(py, cd.eigenvalues[i].as_slice())))?)?;
-    kw.set_item(
-        "transition_weights",
-        PyList::new(py, (0..r).map(|i| vec_out(py, &cd.weights[i].as_slice()[..cd.rank[i]])))?,
-    )?;
-    Ok(super::py_modules::control_output(py)?.call((), Some(&kw))?.unbind())
+    let factors = PyControlFactors {
+        columns: ctrl.columns.clone(),
+        task_row: cd.task_row.clone(),
+        Jt: cd.Jt.clone(),
+        PJt: cd.PJt.clone(),
+        Lambda: cd.Lambda.clone(),
+        U: cd.U.clone(),
+        eigenvalues: cd.eigenvalues.clone(),
+        weights: cd.weights.clone(),
+        rank: cd.rank.clone(),
+        tau_i: cd.tau_i.clone(),
+    };
+    let tau = vec_out(py, cd.tau.as_slice());
+    let ranks = PyList::new(py, cd.rank.iter())?;
+    Ok(super::py_modules::core_control_output(py)?.call1((tau, ranks, Py::new(py, factors)?))?.unbind())
 }

@@ -23,6 +23,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ModelError", m.py().get_type::<ModelError>())?;
     m.add_class::<model::PyModel>()?;
     m.add_class::<control::PyController>()?;
+    m.add_class::<control::PyControlFactors>()?;
     m.add_class::<actuators::PyAllocator>()?;
     m.add_class::<sim::PySimulator>()?;
     m.add_function(pyo3::wrap_pyfunction!(sim::run_batch, m)?)?;

@@ -22,8 +22,8 @@ python_object!(
     numpy_ascontiguousarray = "numpy"."ascontiguousarray"
 );
 python_object!(
-    /// What `TaskPriorityController.compute` returns.
-    control_output = "uvms_osc.control.output"."ControlOutput"
+    /// What `TaskPriorityController.compute` returns: `CoreControlOutput._from_core`.
+    core_control_output = "uvms_osc.control.output"."_core_output"
 );
 python_object!(
     /// One task's time series in `Simulator.result()`.

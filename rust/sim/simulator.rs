@@ -2,7 +2,7 @@
 use super::{Law, Reference};
 use crate::actuators::{ActuatorLag, Allocator, AllocatorData};
 use crate::algorithms::{actuation_matrix, forward_kinematics, frame_pose, step_in as integrate, Integrator};
-use crate::control::{Controller, ControllerData, TaskKind};
+use crate::control::{small, Controller, ControllerData, Projectors, TaskKind};
 use crate::data::Data;
 use crate::error::{Error, Result};
 use crate::hydro::current::Current;
@@ -97,7 +97,8 @@ pub struct SimState {
     ra: Vec<Vec<f64>>,
     e: Vec<Vec<f64>>,
     ed: Vec<Vec<f64>>,
-    a: Vec<Vec<f64>>,
+    /// The task accelerations the laws command, stacked as the controller takes them (D).
+    a: Vec<f64>,
     val: Vec<Vec<f64>>,
 }
 
@@ -217,8 +218,7 @@ impl SimState {
             residual: vec![],
             tau_applied: vec![],
         };
-        let mut cd = ctrl.data(&estimate);
-        cd.form_projectors = false;
+        let cd = ctrl.data(&estimate);
         Ok(SimState {
             pdata: Data::new(&plant),
             edata: Data::new(&estimate),
@@ -228,7 +228,7 @@ impl SimState {
             ra: per(&rate_dims),
             e: per(&dims),
             ed: per(&dims),
-            a: per(&dims),
+            a: vec![0.0; ctrl.total_dim()],
             val: per(&value_dims),
             value_dims,
             actuation: None,
@@ -313,15 +313,13 @@ impl SimState {
             let task = self.ctrl.tasks[i];
             task.error(m, &self.edata, &self.xi, &self.rv[i], &mut self.e[i]);
             // error rate: J zeta - x_dot_d
-            let J = &self.cd.J[i];
-            for r in 0..d {
-                let mut s = 0.0;
-                for c in 0..nv {
-                    s += J[(r, c)] * self.zeta[c];
-                }
-                self.ed[i][r] = s - self.rr[i][r];
+            let rows = self.cd.rows(i);
+            let jt = &self.cd.Jt.as_slice()[nv * rows.start..nv * rows.end];
+            for (r, jr) in jt.chunks_exact(nv).enumerate() {
+                self.ed[i][r] = small::dot(jr, &self.zeta) - self.rr[i][r];
             }
-            self.laws[i].command(&self.e[i], &self.ed[i], &self.ra[i], &mut self.a[i]);
+            let a = &mut self.a[rows];
+            self.laws[i].command(&self.e[i], &self.ed[i], &self.ra[i], a);
             // logged task value
             match task {
                 TaskKind::Frame(f) | TaskKind::Position(f) => {
@@ -340,23 +338,13 @@ impl SimState {
             rec.value[i][k * vd..(k + 1) * vd].copy_from_slice(&self.val[i][..vd]);
             rec.error[i][k * d..(k + 1) * d].copy_from_slice(&self.e[i]);
             rec.error_rate[i][k * d..(k + 1) * d].copy_from_slice(&self.ed[i]);
-            rec.acceleration[i][k * d..(k + 1) * d].copy_from_slice(&self.a[i]);
+            rec.acceleration[i][k * d..(k + 1) * d].copy_from_slice(&self.a[self.cd.rows(i)]);
             if let Some((sigma, v)) = self.laws[i].state() {
                 rec.sigma[i][k * d..(k + 1) * d].copy_from_slice(sigma);
                 rec.v[i][k * d..(k + 1) * d].copy_from_slice(v);
             }
         }
-        {
-            let a: [&[f64]; 8] =
-                std::array::from_fn(|i| if i < self.a.len() { self.a[i].as_slice() } else { &[][..] });
-            let r = self.a.len();
-            if r <= 8 {
-                self.ctrl.solve(&mut self.cd, &a[..r]);
-            } else {
-                let v: Vec<&[f64]> = self.a.iter().map(|x| x.as_slice()).collect();
-                self.ctrl.solve(&mut self.cd, &v);
-            }
-        }
+        self.ctrl.solve(&mut self.cd, &self.a, Projectors::Skip);
         // With actuators, allocate first: a saturated allocation that cannot realize tau holds
         // the laws' integrators (conditional-integration anti-windup, as uvms_osc.simulate).
         let mut held = false;

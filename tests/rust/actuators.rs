@@ -154,8 +154,7 @@ fn smooth_transition_equals_hard_outside_the_band_and_is_continuous_across_it() 
     let (mut ch, mut cs) = (hard.data(&model), smooth.data(&model));
     let mut rng = Rng::new(9);
     let zeta = rng.vec(model.nv, -0.1, 0.1);
-    let a: Vec<Vec<f64>> = hard.dims.iter().map(|&n| rng.vec(n, -1.0, 1.0)).collect();
-    let refs: Vec<&[f64]> = a.iter().map(|v| v.as_slice()).collect();
+    let a: Vec<f64> = rng.vec(hard.total_dim(), -1.0, 1.0);
     let run = |c: &uvms_osc_core::control::Controller,
                cd: &mut uvms_osc_core::control::ControllerData,
                d: &mut Data,
@@ -165,7 +164,7 @@ fn smooth_transition_equals_hard_outside_the_band_and_is_continuous_across_it() 
             xi[7 + k] *= s;
         }
         c.prepare(&model, d, cd, &xi, &zeta).unwrap();
-        c.solve(cd, &refs);
+        c.solve(cd, &a, uvms_osc_core::control::Projectors::Form);
         cd.tau.clone()
     };
     // Outside the band (S-shape, eigenvalues >= 1.7e-2 > 2 eps): identical.

@@ -10,7 +10,7 @@ use nalgebra::{DMatrix, DVector};
 use uvms_osc_core::algorithms::{
     forward_dynamics, forward_kinematics, forward_velocity, frame_bias_acceleration, frame_jacobian,
 };
-use uvms_osc_core::control::{Controller, ControllerData};
+use uvms_osc_core::control::{Controller, ControllerData, Projectors};
 use uvms_osc_core::{Data, Model};
 
 struct Setup {
@@ -47,8 +47,7 @@ fn random_accelerations(rng: &mut Rng, dims: &[usize]) -> Vec<Vec<f64>> {
 /// `tau` of the controller for the accelerations `a`.
 fn control(s: &mut Setup, xi: &[f64], zeta: &[f64], a: &[Vec<f64>]) -> Vec<f64> {
     s.ctrl.prepare(&s.model, &mut s.data, &mut s.cd, xi, zeta).unwrap();
-    let refs: Vec<&[f64]> = a.iter().map(|x| x.as_slice()).collect();
-    s.ctrl.solve(&mut s.cd, &refs);
+    s.ctrl.solve(&mut s.cd, &a.concat(), Projectors::Form);
     s.cd.tau.as_slice().to_vec()
 }
 
@@ -109,8 +108,9 @@ fn null_space_projectors_are_dynamically_consistent() {
                 continue;
             }
             for j in (i + 1)..r {
-                let X = &s.cd.J[i] * &s.cd.Minv * &s.cd.N[j];
-                let scale = max_abs(&s.cd.J[i]) * max_abs(&s.cd.Minv) * max_abs(&s.cd.N[j]);
+                let J = s.cd.jacobian(i);
+                let X = &J * &s.cd.Minv * &s.cd.N[j];
+                let scale = max_abs(&J) * max_abs(&s.cd.Minv) * max_abs(&s.cd.N[j]);
                 let err = max_abs(&X);
                 assert!(err <= 1e-12 * scale, "{label}: |J_{i} M^-1 N_{j}| = {err:e} (scale {scale:e})");
             }
@@ -185,19 +185,52 @@ fn straight_vehicle_end_effector_task_loses_rank_gracefully() {
 
 #[test]
 fn tau_is_the_same_with_or_without_forming_the_projectors() {
-    // The native simulator applies N_i factor by factor instead of forming it.
+    // The native simulator and the Python binding apply N_i factor by factor instead of
+    // forming it; the binding forms N_i afterwards from the factors, bitwise as `Form` does.
     let mut rng = Rng::new(15);
     let mut s = setup();
     let mut lazy = s.ctrl.data(&s.model);
-    lazy.form_projectors = false;
     for (xi, zeta) in [s_shape(&mut rng), straight(&mut rng)] {
         let a = random_accelerations(&mut rng, &s.ctrl.dims.clone());
         let tau = control(&mut s, &xi, &zeta, &a);
         s.ctrl.prepare(&s.model, &mut s.data, &mut lazy, &xi, &zeta).unwrap();
-        let refs: Vec<&[f64]> = a.iter().map(|x| x.as_slice()).collect();
-        s.ctrl.solve(&mut lazy, &refs);
+        s.ctrl.solve(&mut lazy, &a.concat(), Projectors::Skip);
         let err = max_abs_diff(lazy.tau.as_slice(), &tau);
         assert!(err < 1e-10 * (1.0 + norm(&tau)), "tau differs by {err:e}");
         assert_eq!(lazy.rank, s.cd.rank);
+        lazy.form_projectors(&s.ctrl);
+        for i in 0..s.ctrl.tasks.len() {
+            assert_eq!(lazy.N[i], s.cd.N[i], "N_{i} formed afterwards differs from Form's");
+        }
     }
+}
+
+#[test]
+fn stacked_rows_hold_each_tasks_jacobian_and_respect_its_structure() {
+    // J_i from the stacked J^T equals frame_jacobian of the task's frame (and the joint
+    // selection), and the column structure the products rely on holds.
+    let mut rng = Rng::new(16);
+    let mut s = setup();
+    let (xi, zeta) = s_shape(&mut rng);
+    let a = random_accelerations(&mut rng, &s.ctrl.dims.clone());
+    control(&mut s, &xi, &zeta, &a);
+    let mut d = Data::new(&s.model);
+    forward_kinematics(&s.model, &mut d, &xi);
+    let mut J = DMatrix::zeros(6, s.model.nv);
+    for (i, name) in ["base", "end_effector"].iter().enumerate() {
+        frame_jacobian(&s.model, &d, s.model.frame_index(name).unwrap(), &mut J);
+        assert_eq!(s.cd.jacobian(i), J, "task {i}");
+    }
+    let mut sel = DMatrix::zeros(8, 14);
+    for k in 0..8 {
+        sel[(k, 6 + k)] = 1.0;
+    }
+    assert_eq!(s.cd.jacobian(2), sel);
+    assert_eq!(s.cd.task_row, vec![0, 6, 12, 20]);
+    // The base task touches only the base columns.
+    assert!(s.cd.jacobian(0).columns(6, 8).iter().all(|&x| x == 0.0));
+    assert!(s.cd.jacobian(1).columns(6, 8).iter().any(|&x| x != 0.0));
+    // tau_i = J_i^T Lambda_i b_i lies in the row space of J_i: the base task's is zero on
+    // the joints.
+    assert!(s.cd.tau_i.column(0).rows(6, 8).iter().all(|&x| x == 0.0));
 }

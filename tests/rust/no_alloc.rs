@@ -16,7 +16,7 @@ use uvms_osc_core::algorithms::{
     crba, factor_mass_matrix, forward_dynamics, forward_dynamics_in, forward_kinematics, forward_velocity,
     frame_bias_acceleration, frame_jacobian, rnea, step, Integrator, Terms,
 };
-use uvms_osc_core::control::RankTransition;
+use uvms_osc_core::control::{Projectors, RankTransition};
 use uvms_osc_core::hydro::current::{Current, Flow};
 use uvms_osc_core::Data;
 
@@ -149,23 +149,21 @@ fn hot_path_does_not_allocate() {
 
     let ctrl = study_controller(&model);
     let mut cd = ctrl.data(&model);
-    let a: Vec<Vec<f64>> = ctrl.dims.iter().map(|&n| rng.vec(n, -1.0, 1.0)).collect();
+    let a: Vec<f64> = rng.vec(ctrl.total_dim(), -1.0, 1.0);
     report.push((
-        "Controller::prepare + Controller::solve",
+        "Controller::prepare + Controller::solve (Projectors::Form)",
         allocations(|| {
             ctrl.prepare(&model, &mut d, &mut cd, &xi, &zeta).unwrap();
-            let refs: [&[f64]; 3] = [&a[0], &a[1], &a[2]];
-            ctrl.solve(&mut cd, &refs);
+            ctrl.solve(&mut cd, &a, Projectors::Form);
         }),
     ));
-
-    cd.form_projectors = false; // as in the native simulator: N_i applied factor by factor
     report.push((
-        "Controller::prepare + solve (form_projectors off)",
+        "Controller::prepare + solve (Projectors::Skip) + form_projectors",
         allocations(|| {
+            // as in the native simulator: N_i applied factor by factor; then formed afterwards
             ctrl.prepare(&model, &mut d, &mut cd, &xi, &zeta).unwrap();
-            let refs: [&[f64]; 3] = [&a[0], &a[1], &a[2]];
-            ctrl.solve(&mut cd, &refs);
+            ctrl.solve(&mut cd, &a, Projectors::Skip);
+            cd.form_projectors(&ctrl);
         }),
     ));
 
@@ -176,8 +174,7 @@ fn hot_path_does_not_allocate() {
         "Controller::prepare + solve (smooth rank transition)",
         allocations(|| {
             smooth.prepare(&model, &mut d, &mut cds, &xi, &zeta).unwrap();
-            let refs: [&[f64]; 3] = [&a[0], &a[1], &a[2]];
-            smooth.solve(&mut cds, &refs);
+            smooth.solve(&mut cds, &a, Projectors::Skip);
         }),
     ));
 

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
-__all__ = ["ControlOutput"]
+__all__ = ["ControlOutput", "CoreControlOutput"]
 
 
 @dataclass
@@ -49,3 +50,65 @@ class ControlOutput:
     def projected_torques(self) -> list:
         """``N_i tau_i`` for every task (the summands of eq. 18 without ``n``)."""
         return [N @ t for N, t in zip(self.projectors, self.task_torques)]
+
+
+class CoreControlOutput(ControlOutput):
+    """The :class:`ControlOutput` of the Rust ``TaskPriorityController``.
+
+    ``tau`` and ``ranks`` are set when it is built; every other field is converted from a
+    copy of the solve's factors (``_core.ControlFactors``) when it is first read, and kept.
+    ``projectors`` forms ``N_i`` (eq. 9) then, from the stacked ``J^T``, ``M^-1 N_i J_i^T`` and
+    ``Lambda_i``, bitwise as the core's ``Projectors::Form`` does; a closed loop that reads
+    only ``tau``, ``ranks`` and ``controllable_bases`` never pays for them. It pickles and
+    copies as a plain :class:`ControlOutput` with every field converted.
+    """
+
+    @cached_property
+    def task_torques(self) -> list:  # type: ignore[override]
+        return self._factors.task_torques()
+
+    @cached_property
+    def projectors(self) -> list:  # type: ignore[override]
+        return self._factors.projectors()
+
+    @cached_property
+    def task_inertias(self) -> list:  # type: ignore[override]
+        return self._factors.task_inertias()
+
+    @cached_property
+    def controllable_bases(self) -> list:  # type: ignore[override]
+        return self._factors.controllable_bases()
+
+    @cached_property
+    def eigenvalues(self) -> list:  # type: ignore[override]
+        return self._factors.eigenvalues()
+
+    @cached_property
+    def transition_weights(self) -> list:  # type: ignore[override]
+        return self._factors.transition_weights()
+
+    @property
+    def n_tasks(self) -> int:
+        return len(self.ranks)
+
+    def __reduce__(self):
+        return ControlOutput, (
+            self.tau,
+            self.task_torques,
+            self.projectors,
+            self.task_inertias,
+            self.ranks,
+            self.controllable_bases,
+            self.eigenvalues,
+            self.transition_weights,
+        )
+
+
+def _core_output(tau: np.ndarray, ranks: list, factors) -> CoreControlOutput:
+    """What the Rust ``compute`` returns (called from rust/py/control.rs)."""
+    out = object.__new__(CoreControlOutput)
+    d = out.__dict__
+    d["tau"] = tau
+    d["ranks"] = ranks
+    d["_factors"] = factors
+    return out
