@@ -27,9 +27,24 @@ pub fn symmetric_eigen(a: &mut DMatrix<f64>, v: &mut DMatrix<f64>, w: &mut DVect
     let Z = v.as_mut_slice();
     let d = w.as_mut_slice();
     assert!(A.len() == n * n && Z.len() == n * n && d.len() >= n, "symmetric_eigen: shapes");
-    if n == 0 {
-        return 0;
+    // Task dimensions up to 8 (positions, poses, joint tasks of small arms) get a copy of the
+    // solver compiled for their size, every loop bound a constant: the same arithmetic in the
+    // same order, so the same result, with fewer instructions (docs/speed.md).
+    match n {
+        0 => 0,
+        3 => eigen_n(3, A, Z, d),
+        4 => eigen_n(4, A, Z, d),
+        5 => eigen_n(5, A, Z, d),
+        6 => eigen_n(6, A, Z, d),
+        7 => eigen_n(7, A, Z, d),
+        8 => eigen_n(8, A, Z, d),
+        _ => eigen_n(n, A, Z, d),
     }
+}
+
+#[inline(always)]
+fn eigen_n(n: usize, A: &mut [f64], Z: &mut [f64], d: &mut [f64]) -> usize {
+    let (A, Z, d) = (&mut A[..n * n], &mut Z[..n * n], &mut d[..n]);
     // z[r][c] = Z[r + n c]; start from the full symmetric matrix (upper triangle of `a`).
     let mut norm2 = 0.0;
     for c in 0..n {
@@ -57,6 +72,7 @@ pub fn symmetric_eigen(a: &mut DMatrix<f64>, v: &mut DMatrix<f64>, w: &mut DVect
 /// `Q^T z Q = T`: `d` gets the diagonal of T, `e[i]` its sub-diagonal `T[i, i-1]` (`e[0] = 0`),
 /// and `z` is overwritten by `Q`. Row i, left of the diagonal, is annihilated for
 /// `i = n-1 .. 1` by the reflector `I - u u^T / h`.
+#[inline(always)]
 fn tridiagonalize(n: usize, Z: &mut [f64], d: &mut [f64], e: &mut [f64]) {
     assert!(Z.len() == n * n && d.len() >= n && e.len() >= n, "tridiagonalize: shapes");
     // SAFETY: every index below is a (row, column) pair < n, or an index < n into d and e,
@@ -157,6 +173,7 @@ fn tridiagonalize(n: usize, Z: &mut [f64], d: &mut [f64], e: &mut [f64]) {
 /// lengths are plain `sqrt(f^2 + g^2)`, not `hypot` (a library call that costs more than the
 /// rotation): the entries of `Phi_i` are inverse masses and inertias, far from the 1e154 at
 /// which the squares would overflow, and an underflow to zero is the deflation case below.
+#[inline(always)]
 fn tridiagonal_ql(n: usize, Z: &mut [f64], d: &mut [f64], e: &mut [f64], negligible: f64) -> usize {
     let z = |r: usize, c: usize| r + n * c;
     for i in 1..n {
