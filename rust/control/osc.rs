@@ -318,13 +318,7 @@ fn add_jt_times(y: &mut [f64], alpha: f64, cols: &TaskColumns, jt: &[f64], x: &[
     let nv = y.len();
     match cols {
         TaskColumns::Range(ks) => {
-            let yk = &mut y[ks.clone()];
-            for (jc, &xv) in jt.chunks_exact(nv).zip(x) {
-                if xv == 0.0 {
-                    continue;
-                }
-                small::axpy(yk, alpha * xv, &jc[ks.clone()]);
-            }
+            small::axpy_cols(&mut y[ks.clone()], jt, nv, ks.start, 0, x.len(), |p| alpha * x[p]);
         }
         TaskColumns::Select(off) => {
             for (k, &xv) in x.iter().enumerate() {

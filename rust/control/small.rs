@@ -30,15 +30,10 @@ pub fn gemm(
     if m == 0 || n == 0 {
         return;
     }
-    let a = &a[m * ks.start..m * ks.end];
     for (oc, bc) in out.chunks_exact_mut(m).zip(b.chunks_exact(ldb)) {
         scale(oc, beta);
-        for (ac, &bv) in a.chunks_exact(m).zip(&bc[ks.clone()]) {
-            if bv == 0.0 {
-                continue;
-            }
-            axpy(oc, alpha * bv, ac);
-        }
+        let bk = &bc[ks.clone()];
+        axpy_cols(oc, a, m, 0, ks.start, bk.len(), |t| alpha * bk[t]);
     }
 }
 
@@ -57,6 +52,66 @@ fn scale(out: &mut [f64], beta: f64) {
 pub fn axpy(y: &mut [f64], s: f64, x: &[f64]) {
     for (o, &v) in y.iter_mut().zip(x) {
         *o += s * v;
+    }
+}
+
+/// `o += sum_t s(t) a[r0.., p0 + t]` for `t = 0..count` in order: `a` is column-major with
+/// leading dimension `lda`, `o` covers its rows `r0..r0 + o.len()`. Four columns go through `o`
+/// in one pass (`o[r] = ((o[r] + s_0 x_0[r]) + s_1 x_1[r]) + ...`), which is the arithmetic of
+/// one [`axpy`] per column, in order, with a quarter of the loads and stores of `o` and of the
+/// loop control; a group of four zero coefficients is skipped (a single zero term adds `±0`,
+/// which changes no sum).
+#[inline(always)]
+pub fn axpy_cols(
+    o: &mut [f64],
+    a: &[f64],
+    lda: usize,
+    r0: usize,
+    p0: usize,
+    count: usize,
+    s: impl Fn(usize) -> f64,
+) {
+    let n = o.len();
+    if count == 0 || n == 0 {
+        return;
+    }
+    assert!(lda * (p0 + count - 1) + r0 + n <= a.len(), "axpy_cols: shapes");
+    let mut t = 0;
+    while t + 4 <= count {
+        let c = [s(t), s(t + 1), s(t + 2), s(t + 3)];
+        if c != [0.0; 4] {
+            // SAFETY: the columns p0 + t .. p0 + t + 4 are within the bound asserted above.
+            unsafe { fused::<4>(o, a, lda, lda * (p0 + t) + r0, &c) };
+        }
+        t += 4;
+    }
+    let rest = count - t;
+    if rest == 0 {
+        return;
+    }
+    let c = [s(t), if rest > 1 { s(t + 1) } else { 0.0 }, if rest > 2 { s(t + 2) } else { 0.0 }, 0.0];
+    // SAFETY: as above, for the rest < 4 remaining columns.
+    unsafe {
+        match rest {
+            1 => fused::<1>(o, a, lda, lda * (p0 + t) + r0, &c),
+            2 => fused::<2>(o, a, lda, lda * (p0 + t) + r0, &c),
+            _ => fused::<3>(o, a, lda, lda * (p0 + t) + r0, &c),
+        }
+    }
+}
+
+/// `o[r] += c_0 a[base + r]; o[r] += c_1 a[base + lda + r]; ...` for the first `K` columns.
+///
+/// # Safety
+/// `base + lda (K - 1) + o.len() <= a.len()`.
+#[inline(always)]
+unsafe fn fused<const K: usize>(o: &mut [f64], a: &[f64], lda: usize, base: usize, c: &[f64; 4]) {
+    for r in 0..o.len() {
+        let mut v = *o.get_unchecked(r);
+        for t in 0..K {
+            v += c[t] * *a.get_unchecked(base + lda * t + r);
+        }
+        *o.get_unchecked_mut(r) = v;
     }
 }
 
@@ -83,15 +138,9 @@ pub fn gemm_sym_update(out: &mut [f64], m: usize, k: usize, alpha: f64, a: &[f64
         return;
     }
     for (j, oc) in out.chunks_exact_mut(m).enumerate() {
-        let oc = &mut oc[..=j];
-        for (p, ac) in a.chunks_exact(m).take(k).enumerate() {
-            // b^T[p, j] = b[j, p]
-            let bv = b[j + ldb * p];
-            if bv == 0.0 {
-                continue;
-            }
-            axpy(oc, alpha * bv, &ac[..=j]);
-        }
+        // b^T[p, j] = b[j, p]
+        let bj = &b[j..];
+        axpy_cols(&mut oc[..=j], a, m, 0, 0, k, |p| alpha * bj[ldb * p]);
     }
     mirror_upper(out, m);
 }
@@ -99,9 +148,11 @@ pub fn gemm_sym_update(out: &mut [f64], m: usize, k: usize, alpha: f64, a: &[f64
 /// Copies the upper triangle of the `m x m` column-major `out` onto its lower triangle.
 #[inline]
 pub fn mirror_upper(out: &mut [f64], m: usize) {
+    assert!(out.len() == m * m, "mirror_upper: shape");
     for j in 0..m {
         for i in (j + 1)..m {
-            out[i + j * m] = out[j + i * m];
+            // SAFETY: i, j < m and out.len() = m * m.
+            unsafe { *out.get_unchecked_mut(i + j * m) = *out.get_unchecked(j + i * m) };
         }
     }
 }
@@ -134,12 +185,8 @@ pub fn gemv(y: &mut [f64], alpha: f64, a: &[f64], x: &[f64], beta: f64) {
         return;
     }
     assert!(a.len() % m == 0 && x.len() >= a.len() / m, "gemv: shapes");
-    for (ac, &xv) in a.chunks_exact(m).zip(x) {
-        if xv == 0.0 {
-            continue;
-        }
-        axpy(y, alpha * xv, ac);
-    }
+    let x = &x[..a.len() / m];
+    axpy_cols(y, a, m, 0, 0, x.len(), |c| alpha * x[c]);
 }
 
 /// `y += alpha a[ks, :]^T x[ks]`, `a` is `_ x y.len()` with leading dimension `ld`: each
