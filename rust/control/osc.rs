@@ -176,6 +176,8 @@ struct Workspace {
     s: Vec<f64>,
     Ms: Vec<f64>,
     y: Vec<f64>,
+    /// max d_i: `h_k / s_k` of the kept directions.
+    inv: Vec<f64>,
     /// nv x max d_i: `(P_i J_i^T) Lambda_i`, `N_i J_i^T`; max d_i x nv: `J_i P_i`.
     tmp: Vec<f64>,
     NJt: Vec<f64>,
@@ -449,6 +451,7 @@ impl Controller {
                 s: vec![0.0; nv],
                 Ms: vec![0.0; nv],
                 y: vec![0.0; nv],
+                inv: vec![0.0; dmax],
                 tmp: vec![0.0; nv * dmax],
                 NJt: vec![0.0; nv * dmax],
                 JP: vec![0.0; nv * dmax],
@@ -573,13 +576,15 @@ impl Controller {
             }
             // eq. (11), each kept direction weighted (exactly 1 with a hard transition):
             // Lambda_i = sum_{k < m_i} U_k (h_k / s_k) U_k^T.
+            // Column q: L[:, q] = sum_k (U[q, k] h_k / s_k) U[:, k], in the order of k.
             let L = Lambda[i].as_mut_slice();
             L.fill(0.0);
-            for (k, uk) in u.chunks_exact(d).take(m).enumerate() {
-                let inv = wt[k] / ev[k];
-                for (lc, &uq) in L.chunks_exact_mut(d).zip(uk) {
-                    small::axpy(lc, uq * inv, uk);
-                }
+            let inv = &mut ws.inv[..d];
+            for k in 0..m {
+                inv[k] = wt[k] / ev[k];
+            }
+            for (q, lc) in L.chunks_exact_mut(d).enumerate() {
+                small::axpy_cols(lc, u, d, 0, 0, m, |k| u[q + d * k] * inv[k]);
             }
             // eq. (17): b = a_i - J_dot_i zeta - J_i M^-1 sum_{j<i} N_j tau_j
             let (b, lb) = (&mut ws.b[rows.clone()], &mut ws.lb[rows.clone()]);
