@@ -20,6 +20,7 @@ use common::*;
 use nalgebra::{DMatrix, DVector};
 use std::hint::black_box;
 use std::sync::Arc;
+use uvms_osc_core::actuators::Allocator;
 use uvms_osc_core::algorithms::{
     crba, forward_dynamics, forward_kinematics, frame_jacobian, rnea, Integrator, Terms,
 };
@@ -36,7 +37,8 @@ fn run_kernel(n: usize, f: &mut dyn FnMut()) {
 }
 
 const IDS: &str = "mass_matrix bias_forces damping forward_dynamics frame_jacobian osc_torque \
-                   osc_torque_projectors eigen_6x6 eigen_8x8 closed_loop_step";
+                   osc_torque_projectors eigen_6x6 eigen_8x8 closed_loop_step \
+                   closed_loop_step_actuated";
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).filter(|a| a != "--bench").collect();
@@ -111,6 +113,19 @@ fn main() {
             let plant = Arc::new(eelume_perturbed());
             let estimate = Arc::new(model.clone());
             let mut sim = study_sim(plant, estimate, true, n.max(1), Integrator::Euler);
+            run_kernel(n, &mut || {
+                black_box(sim.step());
+            });
+            assert!(sim.status.is_none(), "{:?}", sim.status);
+        }
+        "closed_loop_step_actuated" => {
+            let plant = Arc::new(eelume_perturbed());
+            let estimate = Arc::new(model.clone());
+            let mut sim = study_sim(plant, estimate.clone(), true, n.max(1), Integrator::Euler)
+                .with_actuators(Allocator::new(&estimate, None, 1e-6).unwrap())
+                .unwrap();
+            // UNSHARED=1 recomputes the plant's kinematics (the comparison of docs/speed.md).
+            sim.share_kinematics = std::env::var_os("UNSHARED").is_none();
             run_kernel(n, &mut || {
                 black_box(sim.step());
             });

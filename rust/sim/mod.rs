@@ -7,4 +7,4 @@ pub mod simulator;
 
 pub use laws::Law;
 pub use reference::Reference;
-pub use simulator::{Actuation, Recording, SimState};
+pub use simulator::{same_kinematics, Actuation, Recording, SimState};

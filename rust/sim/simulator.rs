@@ -61,6 +61,19 @@ impl Actuation {
     }
 }
 
+/// True when `forward_kinematics` (and so every pose, Jacobian and actuation matrix) of `a` and
+/// `b` is bitwise the same at every `xi`: the same parents, joint placements `X_PJ`, axes and
+/// thrusters (link and unit wrench). Inertia, buoyancy and hydrodynamics may differ.
+pub fn same_kinematics(a: &Model, b: &Model) -> bool {
+    a.nq == b.nq
+        && a.links.len() == b.links.len()
+        && a.links.iter().zip(&b.links).all(|(x, y)| {
+            x.parent == y.parent && x.X_PJ.R == y.X_PJ.R && x.X_PJ.p == y.X_PJ.p && x.axis == y.axis
+        })
+        && a.thrusters.len() == b.thrusters.len()
+        && a.thrusters.iter().zip(&b.thrusters).all(|(x, y)| x.link == y.link && x.wrench == y.wrench)
+}
+
 #[derive(Clone, Debug)]
 pub struct SimState {
     pub plant: Arc<Model>,
@@ -90,6 +103,12 @@ pub struct SimState {
     /// Thruster allocation and dynamics between the controller and the plant; None applies
     /// `tau` directly (ideal actuation, the paper's).
     pub actuation: Option<Actuation>,
+    /// The plant and the estimate have the same tree, joint placements, axes and thrusters
+    /// ([`same_kinematics`], checked at construction; the study's perturbed plant differs in
+    /// inertia and hydrodynamics only), so the estimate's `forward_kinematics` at `xi`, which
+    /// `prepare` computes, is bitwise the plant's, and the plant's actuation matrix is formed
+    /// from it instead of a second `forward_kinematics`. Setting it false always recomputes.
+    pub share_kinematics: bool,
     zero_weights: Vec<f64>,
     // per-task scratch
     rv: Vec<Vec<f64>>,
@@ -232,6 +251,7 @@ impl SimState {
             val: per(&value_dims),
             value_dims,
             actuation: None,
+            share_kinematics: same_kinematics(&plant, &estimate),
             zero_weights: vec![0.0; dims.iter().copied().max().unwrap_or(0)],
             plant,
             estimate,
@@ -375,8 +395,12 @@ impl SimState {
             // controller -> allocation (above; the estimate's kinematics at xi, from `prepare`)
             // -> actuator lag toward the command, clipped -> the plant gets A_plant(xi) u_actual.
             act.lag.update(&act.ad.u);
-            forward_kinematics(&self.plant, &mut self.pdata, &self.xi);
-            actuation_matrix(&self.plant, &self.pdata, &mut act.A_plant);
+            if self.share_kinematics {
+                actuation_matrix(&self.plant, &self.edata, &mut act.A_plant);
+            } else {
+                forward_kinematics(&self.plant, &mut self.pdata, &self.xi);
+                actuation_matrix(&self.plant, &self.pdata, &mut act.A_plant);
+            }
             let na = act.lag.u.len();
             for r in 0..nv {
                 let mut s = 0.0;

@@ -234,3 +234,39 @@ fn stacked_rows_hold_each_tasks_jacobian_and_respect_its_structure() {
     // the joints.
     assert!(s.cd.tau_i.column(0).rows(6, 8).iter().all(|&x| x == 0.0));
 }
+
+#[test]
+fn the_actuated_loop_shares_the_estimates_kinematics_only_where_they_are_the_plants() {
+    use std::sync::Arc;
+    use uvms_osc_core::actuators::Allocator;
+    use uvms_osc_core::algorithms::Integrator;
+    use uvms_osc_core::sim::same_kinematics;
+    // The study's plant differs from the estimate in inertia and hydrodynamics only.
+    let (nominal, perturbed) = (eelume_nominal(), eelume_perturbed());
+    assert!(same_kinematics(&nominal, &perturbed));
+    // A moved joint placement, axis or thruster breaks it.
+    let mut moved = perturbed.clone();
+    moved.links[3].X_PJ.p[0] += 1e-12;
+    assert!(!same_kinematics(&nominal, &moved));
+    let mut turned = perturbed.clone();
+    turned.links[5].axis = -turned.links[5].axis;
+    assert!(!same_kinematics(&nominal, &turned));
+    let mut thruster = perturbed.clone();
+    thruster.thrusters[0].wrench *= 0.5;
+    assert!(!same_kinematics(&nominal, &thruster));
+    // Sharing gives bitwise the closed loop that recomputes the plant's kinematics.
+    let (plant, estimate) = (Arc::new(perturbed), Arc::new(nominal));
+    let run = |share: bool| {
+        let mut sim = study_sim(plant.clone(), estimate.clone(), true, 200, Integrator::Euler)
+            .with_actuators(Allocator::new(&estimate, None, 1e-6).unwrap())
+            .unwrap();
+        assert!(sim.share_kinematics);
+        sim.share_kinematics = share;
+        assert_eq!(sim.run(200), 200, "{:?}", sim.status);
+        sim.rec
+    };
+    let (shared, recomputed) = (run(true), run(false));
+    assert_eq!(shared.xi, recomputed.xi);
+    assert_eq!(shared.tau_applied, recomputed.tau_applied);
+    assert_eq!(shared.u_actual, recomputed.u_actual);
+}
