@@ -523,17 +523,17 @@ impl Controller {
                 // PJt = P_i J_i^T ; Phi_i = J_i P_i J_i^T.
                 let pjt = &mut PJt.as_mut_slice()[nv * rows.start..nv * rows.end];
                 times_jt(pjt, nv, ws.P.as_slice(), cols, jt);
-                // Symmetric by construction (P_i is): the upper triangle is computed and mirrored.
+                // Symmetric by construction (P_i is): only the upper triangle is formed, the one
+                // symmetric_eigen reads.
                 let phi = ws.phi[i].as_mut_slice();
                 match cols {
-                    TaskColumns::Range(ks) => small::gemm_tn_sym(phi, d, jt, pjt, nv, ks.clone()),
+                    TaskColumns::Range(ks) => small::gemm_tn_upper(phi, d, jt, pjt, nv, ks.clone()),
                     TaskColumns::Select(off) => {
                         for q in 0..d {
                             for p in 0..=q {
                                 phi[p + d * q] = pjt[off + p + nv * q];
                             }
                         }
-                        small::mirror_upper(phi, d);
                     }
                 }
             }

@@ -157,21 +157,21 @@ pub fn mirror_upper(out: &mut [f64], m: usize) {
     }
 }
 
-/// `out = a[ks, :]^T b[ks, :]` (`m x m`), known to be symmetric: upper triangle by column dots
-/// over the rows `ks` (the others being known zeros of `a`), then mirrored. `a` and `b` are
-/// `_ x m` with leading dimension `ld`.
+/// The upper triangle (with the diagonal) of `out = a[ks, :]^T b[ks, :]` (`m x m`), by column
+/// dots over the rows `ks` (the others being known zeros of `a`); the strict lower triangle is
+/// left as it is (for a result known to be symmetric whose reader takes the upper triangle,
+/// as [`super::eigen::symmetric_eigen`] does). `a` and `b` are `_ x m` with leading dimension
+/// `ld`.
 #[inline]
-pub fn gemm_tn_sym(out: &mut [f64], m: usize, a: &[f64], b: &[f64], ld: usize, ks: Range<usize>) {
+pub fn gemm_tn_upper(out: &mut [f64], m: usize, a: &[f64], b: &[f64], ld: usize, ks: Range<usize>) {
     assert!(
         out.len() == m * m && ks.end <= ld && a.len() >= ld * m && b.len() >= ld * m,
-        "gemm_tn_sym: shapes"
+        "gemm_tn_upper: shapes"
     );
-    for (j, bc) in b.chunks_exact(ld).take(m).enumerate() {
+    for ((j, bc), oc) in b.chunks_exact(ld).take(m).enumerate().zip(out.chunks_exact_mut(m)) {
         let bc = &bc[ks.clone()];
-        for (i, ac) in a.chunks_exact(ld).take(j + 1).enumerate() {
-            let v = dot(&ac[ks.clone()], bc);
-            out[i + j * m] = v;
-            out[j + i * m] = v;
+        for (o, ac) in oc[..=j].iter_mut().zip(a.chunks_exact(ld)) {
+            *o = dot(&ac[ks.clone()], bc);
         }
     }
 }
