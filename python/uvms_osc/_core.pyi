@@ -215,3 +215,26 @@ class Simulator:
 def run_batch(simulators: Sequence[Simulator], threads: int | None = None) -> dict[str, Any]:
     """Run every simulator to its horizon on ``threads`` threads (None: all cores; else a
     positive integer, a bad count is a ValueError)."""
+
+# --- LoopEvaluator (rust/py/loop_eval.rs): the per-step native half of uvms_osc.simulate ---
+@final
+class LoopEvaluator:
+    """The built-in references and tasks of one ``uvms_osc.simulate`` run, evaluated in one
+    native call per step. A task is native when it and its reference have a native spec
+    (the exact-class rule) and fit; ``columns[i]`` are the offsets in ``row`` of task ``i``'s
+    ``(reference, value, error, error_rate, feedforward)`` blocks."""
+
+    def __new__(
+        cls,
+        model: Model,
+        tasks: Sequence[Any],
+        references: Sequence[Any],
+        row: NDArray[np.float64],
+        columns: Sequence[tuple[int, int, int, int, int]],
+    ) -> Self: ...
+    @property
+    def native(self) -> list[bool]:
+        """Per task, whether ``evaluate`` fills its columns."""
+    def evaluate(self, t: float, xi: ArrayLike, zeta: ArrayLike) -> None:
+        """Write the native tasks' reference value, value, error, error rate and
+        feedforward at ``t`` and ``(xi, zeta)`` into the row."""

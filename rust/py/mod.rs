@@ -6,6 +6,7 @@ mod actuators;
 mod control;
 pub(crate) mod convert;
 mod current;
+mod loop_eval;
 mod model;
 mod native;
 mod py_modules;
@@ -25,6 +26,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<control::PyController>()?;
     m.add_class::<actuators::PyAllocator>()?;
     m.add_class::<sim::PySimulator>()?;
+    m.add_class::<loop_eval::PyLoopEvaluator>()?;
     m.add_function(pyo3::wrap_pyfunction!(sim::run_batch, m)?)?;
     m.add("DEFAULT_RANK_THRESHOLD", crate::control::DEFAULT_RANK_THRESHOLD)?;
     m.add("DEFAULT_TRANSITION_WIDTH", crate::control::DEFAULT_TRANSITION_WIDTH)?;
