@@ -27,8 +27,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import integrators
+from . import _core, integrators
 from ._metadata import git_commit, package_version, run_metadata
+from ._native import mirrored
+from .control.laws import GSTA, PD, _GSTAStack, _PDStack
 from .trajectories import evaluate
 
 __all__ = ["simulate", "SimulationResult", "TaskRecord", "package_version", "git_commit"]
@@ -235,6 +237,91 @@ def _jsonable(x):
     return repr(x)
 
 
+class _Layout:
+    """Where every per-step number of :func:`simulate` lives in its row buffer.
+
+    One float row holds the state at the start of the step, ``tau``, and per task the
+    error, error rate, acceleration, GSTA ``sigma``/``v``, reference value, value and rank;
+    the row is copied whole into the recording once a step (``ROWS[k] = row``), and the
+    records are cut out of it at the end. The feedforward ``x_ddot_d`` follows, unrecorded.
+
+    Inside each per-task block the tasks are ordered by law: the built-in GSTA laws first,
+    then the built-in PD laws, then every other law, so that each group of built-in laws
+    reads and writes one contiguous slice (:class:`~uvms_osc.control.laws._GSTAStack`,
+    ``_PDStack``). "Built-in" is the exact-class rule of the native protocol
+    (:func:`uvms_osc._native.mirrored`): a subclass that does not define ``native_spec``
+    itself may override ``command`` and is called through its methods.
+    """
+
+    TASK_BLOCKS = ("error", "error_rate", "acceleration")
+
+    def __init__(self, nq, nv, dims, vdims, laws):
+        r = len(dims)
+        self.gsta = [i for i in range(r) if isinstance(laws[i], GSTA) and mirrored(laws[i], GSTA)]
+        self.pd = [i for i in range(r) if isinstance(laws[i], PD) and mirrored(laws[i], PD)]
+        builtin = set(self.gsta) | set(self.pd)
+        self.other = [i for i in range(r) if i not in builtin]
+        order = self.gsta + self.pd + self.other
+        with_state = self.gsta + [
+            i for i in self.other if hasattr(laws[i], "sigma") and hasattr(laws[i], "v")
+        ]
+        self._fields = {}
+        self._tasks = [{} for _ in range(r)]
+        off = 0
+
+        def put(name, width):
+            nonlocal off
+            self._fields[name] = slice(off, off + width)
+            off += width
+
+        put("xi", nq)
+        put("zeta", nv)
+        put("tau", nv)
+        for name, members, width in (
+            *((n, order, dims) for n in self.TASK_BLOCKS),
+            ("sigma", with_state, dims),
+            ("v", with_state, dims),
+            ("reference", range(r), vdims),
+            ("value", range(r), vdims),
+        ):
+            for i in members:
+                self._tasks[i][name] = slice(off, off + width[i])
+                off += width[i]
+        self.rank = off
+        put("rank", r)
+        self.recorded = off
+        for i in order:
+            self._tasks[i]["feedforward"] = slice(off, off + dims[i])
+            off += dims[i]
+        self.width = off
+        self.columns = [
+            tuple(
+                self._tasks[i][n].start for n in ("reference", "value", "error", "error_rate", "feedforward")
+            )
+            for i in range(r)
+        ]
+
+    def field(self, name) -> slice:
+        return self._fields[name]
+
+    def task_fields(self, i) -> dict:
+        """The recorded slices of task ``i`` (``sigma``/``v`` only if its law has them)."""
+        return {n: sl for n, sl in self._tasks[i].items() if n != "feedforward"}
+
+    def block(self, name, members) -> slice:
+        """The one contiguous slice of ``name`` that holds the tasks ``members`` (a law group)."""
+        return slice(self._tasks[members[0]][name].start, self._tasks[members[-1]][name].stop)
+
+    state_block = block
+
+    def views(self, row) -> dict:
+        """Views of ``row``: the whole-loop fields, and per task a list (None where absent)."""
+        out = {name: row[sl] for name, sl in self._fields.items()}
+        for name in (*self.TASK_BLOCKS, "feedforward", "sigma", "v", "reference", "value"):
+            out[name] = [row[t[name]] if name in t else None for t in self._tasks]
+        return out
+
+
 def simulate(
     plant,
     controller,
@@ -297,9 +384,6 @@ def simulate(
     nq, nv = xi.size, zeta.size
     K = int(round(t_final / dt))
     t_arr = np.arange(K) * dt
-    XI = np.empty((K, nq))
-    ZETA = np.empty((K, nv))
-    TAU = np.empty((K, nv))
 
     lag = None
     if allocator is not None:
@@ -313,24 +397,47 @@ def simulate(
         RES, TAU_APP = np.empty((K, nv)), np.empty((K, nv))
 
     ref0 = [evaluate(r, 0.0) for r in refs]
-    recs = []
-    for task, law, r0 in zip(tasks, laws, ref0):
-        vd = np.asarray(task.reference_value(r0)).size
-        gsta = hasattr(law, "sigma") and hasattr(law, "v")
-        recs.append(
-            TaskRecord(
-                name=getattr(task, "name", type(task).__name__),
-                dim=task.dim,
-                reference=np.empty((K, vd)),
-                value=np.empty((K, vd)),
-                error=np.empty((K, task.dim)),
-                error_rate=np.empty((K, task.dim)),
-                acceleration=np.empty((K, task.dim)),
-                rank=np.empty(K, dtype=np.int64),
-                sigma=np.empty((K, task.dim)) if gsta else None,
-                v=np.empty((K, task.dim)) if gsta else None,
-            )
+    dims = [int(task.dim) for task in tasks]
+    vdims = [np.asarray(task.reference_value(r0)).size for task, r0 in zip(tasks, ref0)]
+    lay = _Layout(nq, nv, dims, vdims, laws)
+    row = np.zeros(lay.width)  # the current step; row k of ROWS once complete
+    ROWS = np.empty((K, lay.recorded))
+    views = lay.views(row)
+    ev = None
+    native = [False] * len(tasks)
+    if isinstance(model, _core.Model):
+        ev = _core.LoopEvaluator(model, tasks, refs, row, lay.columns)
+        native = ev.native
+    python_tasks = [i for i in range(len(tasks)) if not native[i]]
+    gsta = pd = None
+    if lay.gsta:
+        g = lay.gsta
+        gsta = _GSTAStack(
+            [laws[i] for i in g],
+            [dims[i] for i in g],
+            g,
+            *(row[lay.block(name, g)] for name in ("error", "error_rate", "feedforward", "acceleration")),
+            row[lay.state_block("sigma", g)],
+            row[lay.state_block("v", g)],
         )
+    if lay.pd:
+        p = lay.pd
+        pd = _PDStack(
+            [laws[i] for i in p],
+            [dims[i] for i in p],
+            *(row[lay.block(name, p)] for name in ("error", "error_rate", "feedforward", "acceleration")),
+        )
+    user_laws = [(i, laws[i]) for i in lay.other]  # called through their methods, per task
+    e_v, ed_v, ff_v, acc_v = (views[name] for name in ("error", "error_rate", "feedforward", "acceleration"))
+    ref_v, val_v, sig_v, v_v = (views[name] for name in ("reference", "value", "sigma", "v"))
+    # The Rust controller copies its arguments, so it can take views of the row; any other
+    # controller gets fresh arrays every step.
+    shared = isinstance(controller, _core.TaskPriorityController)
+    xi_v, zeta_v, tau_v, rank_v = (views[name] for name in ("xi", "zeta", "tau", "rank"))
+    state_v = row[: nq + nv]
+    recorded = row[: lay.recorded]
+    xi_v[:] = xi
+    zeta_v[:] = zeta
 
     diag_steps, diag_rows = [], []
     if diagnostics:
@@ -346,43 +453,53 @@ def simulate(
     k_done = 0
     for k in range(K):
         t = k * dt
-        accelerations = []
-        for i, (task, law, traj) in enumerate(zip(tasks, laws, refs)):
-            ref = evaluate(traj, t)
-            e = task.error(model, xi, ref)
-            e_dot = task.error_rate(model, xi, zeta, ref)
-            a = law.command(t, e, e_dot, task.reference_acceleration(ref))
-            rec = recs[i]
-            rec.reference[k] = task.reference_value(ref)
-            rec.value[k] = task.value(model, xi)
-            rec.error[k] = e
-            rec.error_rate[k] = e_dot
-            rec.acceleration[k] = a
-            if rec.sigma is not None:
-                rec.sigma[k] = law.sigma
-                rec.v[k] = law.v
-            accelerations.append(a)
+        if ev is not None:
+            ev.evaluate(t, xi, zeta)
+        for i in python_tasks:
+            task = tasks[i]
+            ref = evaluate(refs[i], t)
+            e_v[i][:] = task.error(model, xi, ref)
+            ed_v[i][:] = task.error_rate(model, xi, zeta, ref)
+            ff_v[i][:] = task.reference_acceleration(ref)
+            ref_v[i][:] = task.reference_value(ref)
+            val_v[i][:] = task.value(model, xi)
+        if gsta is not None:
+            gsta.command()
+        if pd is not None:
+            pd.command()
+        for i, law in user_laws:
+            acc_v[i][:] = law.command(t, e_v[i].copy(), ed_v[i].copy(), ff_v[i].copy())
+            if sig_v[i] is not None:
+                sig_v[i][:] = law.sigma
+                v_v[i][:] = law.v
+        accelerations = acc_v if shared else [a.copy() for a in acc_v]
         out = controller.compute(xi, zeta, accelerations)
         tau = np.asarray(out.tau, dtype=float)
+        tau_v[:] = tau
+        rank_v[:] = out.ranks
+        ROWS[k] = recorded  # the state, tau and every task's numbers at the start of the step
+        finite = bool(np.isfinite(tau_v).all())
         weights = out.transition_weights if smooth else None
         held = False
-        if lag is not None and np.all(np.isfinite(tau)):
+        if lag is not None and finite:
             alloc = allocator.allocate(xi, tau)
             held = saturated_allocation(alloc, tau)
-        for i, law in enumerate(laws):
+        bases = out.controllable_bases
+        if gsta is not None:
+            gsta.advance(dt, bases, weights, out.ranks if held else None)
+        for i, law in user_laws:
             if held:  # anti-windup: the actuators could not deliver tau, hold the integrators
-                law.advance(dt, out.controllable_bases[i], np.zeros(out.ranks[i]))
+                law.advance(dt, bases[i], np.zeros(out.ranks[i]))
             elif weights is None:
-                law.advance(dt, out.controllable_bases[i])
+                law.advance(dt, bases[i])
             else:  # the frozen-integrator rule follows the smooth transition's weights
-                law.advance(dt, out.controllable_bases[i], weights[i])
-            recs[i].rank[k] = out.ranks[i]
-        XI[k], ZETA[k], TAU[k] = xi, zeta, tau
+                law.advance(dt, bases[i], weights[i])
         if diagnostics and k % int(diagnostics) == 0:
             diag_steps.append(k)
-            diag_rows.append(decompose(plant, controller, xi, zeta, accelerations, output=out, tasks=tasks))
+            acc = [a.copy() for a in acc_v]
+            diag_rows.append(decompose(plant, controller, xi, zeta, acc, output=out, tasks=tasks))
         k_done = k + 1
-        if not np.all(np.isfinite(tau)):
+        if not finite:
             status = f"non-finite control force at t={t:.4f}"
             break
         tau_plant = tau
@@ -399,23 +516,41 @@ def simulate(
             xi, zeta = np.asarray(xi, dtype=float), np.asarray(zeta, dtype=float)
         else:
             xi, zeta = integrators.step(plant, xi, zeta, tau_plant, dt, integrator, current=flow)
-        if not (np.all(np.isfinite(xi)) and np.all(np.isfinite(zeta))):
+        xi_v[:] = xi
+        zeta_v[:] = zeta
+        if not np.isfinite(state_v).all():
             status = f"non-finite state after t={t:.4f}"
             break
         if progress is not None:
             progress(k + 1, K)
+    if gsta is not None and k_done:
+        gsta.finish()
 
     actuator_arrays = {}
     if lag is not None:
         actuator_arrays = dict(u_command=U_CMD, u_actual=U_ACT, allocation_residual=RES, tau_applied=TAU_APP)
     if k_done < K:  # truncated run
-        t_arr, XI, ZETA, TAU = t_arr[:k_done], XI[:k_done], ZETA[:k_done], TAU[:k_done]
+        t_arr = t_arr[:k_done]
         actuator_arrays = {name: a[:k_done] for name, a in actuator_arrays.items()}
-        for rec in recs:
-            for name in ("reference", "value", "error", "error_rate", "acceleration", "rank", "sigma", "v"):
-                a = getattr(rec, name)
-                if a is not None:
-                    setattr(rec, name, a[:k_done])
+    rows = ROWS[:k_done]
+    XI, ZETA, TAU = (np.ascontiguousarray(rows[:, lay.field(name)]) for name in ("xi", "zeta", "tau"))
+    recs = []
+    for i, task in enumerate(tasks):
+        col = {name: np.ascontiguousarray(rows[:, sl]) for name, sl in lay.task_fields(i).items()}
+        recs.append(
+            TaskRecord(
+                name=getattr(task, "name", type(task).__name__),
+                dim=task.dim,
+                reference=col["reference"],
+                value=col["value"],
+                error=col["error"],
+                error_rate=col["error_rate"],
+                acceleration=col["acceleration"],
+                rank=rows[:, lay.rank + i].astype(np.int64),
+                sigma=col.get("sigma"),
+                v=col.get("v"),
+            )
+        )
     if diag_rows:
         from .diagnostics import stack_decompositions
 

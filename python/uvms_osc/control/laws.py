@@ -166,9 +166,13 @@ class GSTA(TaskLaw):
         self._frozen = None
 
     def _ensure_state(self, dim):
+        self._check_dim(dim)
         if self.v is None:
             self.v = np.zeros(dim)
-        elif self.v.size != dim:
+
+    def _check_dim(self, dim):
+        """Raise ValueError if the state or a gain does not fit a task of dimension ``dim``."""
+        if self.v is not None and self.v.size != dim:
             raise ValueError(f"GSTA: state has {self.v.size} entries, the task has dimension {dim}")
         for g, name in ((self.A, "A"), (self.B, "B"), (self.L, "L"), (self.Omega, "Omega")):
             _check_size(g, dim, name)
@@ -249,3 +253,127 @@ class GSTA(TaskLaw):
             "eps": self.eps,
             "v0": None if self._v0 is None else self._v0.tolist(),
         }
+
+
+# --------------------------------------------------------------------------------------
+# stacked built-in laws (the per-step work of uvms_osc.simulate)
+# --------------------------------------------------------------------------------------
+def _stack(gains, dims) -> np.ndarray:
+    """Per-coordinate values of diagonal gains (scalars broadcast), concatenated."""
+    return np.concatenate([np.broadcast_to(g, (d,)) for g, d in zip(gains, dims)]).astype(float)
+
+
+class _PDStack:
+    """Built-in :class:`PD` laws of several tasks as one set of coordinates.
+
+    :meth:`command` is :meth:`PD.command` of every law at once: the same elementwise
+    operations in the same order, so the same numbers. ``e``, ``e_dot``, ``x_ddot_d`` and
+    ``a`` are 1-D views (the stacked coordinates) that the caller fills and reads.
+    """
+
+    def __init__(self, laws, dims, e, e_dot, x_ddot_d, a):
+        for law, d in zip(laws, dims):
+            _check_size(law.kp, d, "kp")
+            _check_size(law.kd, d, "kd")
+        self.kp = _stack([law.kp for law in laws], dims)
+        self.kd = _stack([law.kd for law in laws], dims)
+        self.e, self.e_dot, self.x_ddot_d, self.a = e, e_dot, x_ddot_d, a
+        self._t = np.empty(e.size)
+
+    def command(self):
+        t = self._t
+        np.multiply(self.kd, self.e_dot, out=t)  # a = x_ddot_d - kd e_dot - kp e  (23)
+        np.subtract(self.x_ddot_d, t, out=self.a)
+        np.multiply(self.kp, self.e, out=t)
+        np.subtract(self.a, t, out=self.a)
+
+
+class _GSTAStack:
+    """Built-in :class:`GSTA` laws of several tasks as one set of coordinates.
+
+    :meth:`command` and :meth:`advance` are :meth:`GSTA.command` and :meth:`GSTA.advance` of
+    every law at once, with the same elementwise operations in the same order (the gain
+    products ``1.5 L``, ``L L``, ``-A``, ``-B`` are formed once; they are the left operands
+    that ``GSTA.command`` forms first), so the same numbers. The integrator state ``v`` lives
+    in the caller's array ``v`` (a view; ``v`` before the step's advance is what the caller
+    records), ``sigma`` likewise; :meth:`finish` hands each law its own copies of ``v``,
+    ``sigma`` and ``v_dot`` and its last controllable basis, as if it had run alone.
+    """
+
+    def __init__(self, laws, dims, tasks, e, e_dot, x_ddot_d, a, sigma, v):
+        self.laws, self.dims, self.tasks = list(laws), list(dims), list(tasks)
+        for law, d in zip(self.laws, self.dims):
+            law._check_dim(d)
+        self.Omega = _stack([law.Omega for law in self.laws], dims)
+        self.eps = _stack([law.eps for law in self.laws], dims)
+        self.L = _stack([law.L for law in self.laws], dims)
+        self.L15 = _stack([1.5 * law.L for law in self.laws], dims)
+        self.LL = _stack([law.L * law.L for law in self.laws], dims)
+        self.negA = _stack([-law.A for law in self.laws], dims)
+        self.negB = _stack([-law.B for law in self.laws], dims)
+        self.e, self.e_dot, self.x_ddot_d, self.a, self.sigma, self.v = e, e_dot, x_ddot_d, a, sigma, v
+        n = e.size
+        self.v_dot = np.empty(n)
+        self._sg, self._sq, self._t1, self._t2, self._t3 = (np.empty(n) for _ in range(5))
+        self.parts = []
+        start = 0
+        for law, d in zip(self.laws, self.dims):
+            sl = slice(start, start + d)
+            v[sl] = np.zeros(d) if law.v is None else law.v
+            self.parts.append((d, v[sl], self.v_dot[sl]))
+            start += d
+        self._frozen = [None] * len(self.laws)
+
+    def command(self):
+        s, sg, sq, t1, t2, t3 = self.sigma, self._sg, self._sq, self._t1, self._t2, self._t3
+        np.multiply(self.Omega, self.e, out=t1)
+        np.add(self.e_dot, t1, out=s)  # (26) sigma = e_dot + Omega e
+        np.divide(s, self.eps, out=sg)
+        np.tanh(sg, out=sg)  # sgn(s) = tanh(s / eps)
+        np.abs(s, out=sq)
+        np.sqrt(sq, out=sq)
+        np.multiply(sq, sg, out=sq)  # [s]^(1/2)
+        np.multiply(self.L, s, out=t1)
+        np.add(sq, t1, out=t1)  # phi1 = [s]^(1/2) + L s  (25)
+        np.multiply(0.5, sg, out=t2)
+        np.multiply(self.L15, sq, out=t3)
+        np.add(t2, t3, out=t2)
+        np.multiply(self.LL, s, out=t3)
+        np.add(t2, t3, out=t2)  # phi2 = 1/2 sgn(s) + 3/2 L [s]^(1/2) + L^2 s  (25)
+        np.multiply(self.negB, t2, out=self.v_dot)  # v_dot = -B phi2  (28)
+        np.multiply(self.Omega, self.e_dot, out=t2)
+        np.subtract(self.x_ddot_d, t2, out=t2)  # x_ddot_r = x_ddot_d - Omega e_dot
+        a = self.a
+        np.multiply(self.negA, t1, out=a)
+        np.add(a, self.v, out=a)
+        np.add(a, t2, out=a)  # a = -A phi1 + v + x_ddot_r  (28)
+
+    def advance(self, dt, bases, weights=None, held_ranks=None):
+        """``v += dt U diag(w) U^T v_dot`` per law, ``U = bases[task]`` (``GSTA.advance``);
+        ``weights`` per task (smooth transition) or None; ``held_ranks`` (per task) holds the
+        integrators with zero weights (the anti-windup)."""
+        for j, (d, v, v_dot) in enumerate(self.parts):
+            i = self.tasks[j]
+            U = bases[i]
+            if U is None:
+                v += dt * v_dot
+                self._frozen[j] = np.zeros((d, 0))
+                continue
+            U = np.asarray(U, dtype=float).reshape(d, -1)
+            c = U.T @ v_dot
+            if held_ranks is not None:
+                c = np.zeros(held_ranks[i]).reshape(U.shape[1]) * c
+            elif weights is not None:
+                c = np.asarray(weights[i], dtype=float).reshape(U.shape[1]) * c
+            v += dt * (U @ c)
+            self._frozen[j] = U
+
+    def finish(self):
+        """Give every law its state after the run: ``v``, ``sigma`` and ``v_dot`` of its last
+        step (copies) and the controllable basis of its last advance."""
+        start = 0
+        for law, d, frozen in zip(self.laws, self.dims, self._frozen):
+            sl = slice(start, start + d)
+            law.v, law.sigma, law.v_dot = self.v[sl].copy(), self.sigma[sl].copy(), self.v_dot[sl].copy()
+            law._frozen = frozen
+            start += d
