@@ -1,0 +1,387 @@
+"""The fast path of ``uvms_osc.simulate``: built-in tasks and references evaluated by
+``_core.LoopEvaluator``, built-in laws stacked; everything user-defined through its methods.
+
+What is proved here:
+
+- the exact-class rule picks the path: built-in tasks, references and laws are not called
+  through their Python methods; a subclass that overrides one (and does not opt in with its
+  own ``native_spec``) is, every step, and its override shows in the results;
+- the stacked built-in laws are the laws: a run with them equals, bit for bit, a run with
+  pass-through subclasses that ``simulate`` calls law by law, and leaves every law object in
+  the same state;
+- a mixed stack (one user-defined task, reference or law among built-ins) gives the result
+  of the all-Python path to rounding, with ``progress``, ``diagnostics``, ``current`` and the
+  smooth rank transition;
+- the evaluator writes the native ``Simulator``'s numbers: at the first step, where both
+  loops have the same state, its records equal the Simulator's bit for bit.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from helpers import assert_close
+from uvms_osc import _core, eelume
+from uvms_osc.control.laws import GSTA, PD
+from uvms_osc.scenarios.eelume_study import eelume_study
+from uvms_osc.simulation import simulate
+from uvms_osc.tasks import FrameTask, JointTask, PositionTask
+from uvms_osc.trajectories import JointReference, MinJerkWaypoints, PoseReference
+
+T_FINAL = 1.5
+TOL = 1e-12
+FIELDS = ("reference", "value", "error", "error_rate", "acceleration", "rank", "sigma", "v")
+
+
+# pass-through subclasses: the same behaviour, but not the exact class, so simulate calls them
+class PyFrameTask(FrameTask):
+    pass
+
+
+class PyJointTask(JointTask):
+    pass
+
+
+class PyWaypoints(MinJerkWaypoints):
+    pass
+
+
+class PyGSTA(GSTA):
+    pass
+
+
+class PyPD(PD):
+    pass
+
+
+def py_waypoints(w: MinJerkWaypoints) -> PyWaypoints:
+    return PyWaypoints(w.times, w.positions, w.quaternions)
+
+
+@pytest.fixture(scope="module")
+def setup():
+    est, plant = eelume.model(eelume.NOMINAL), eelume.model(eelume.PERTURBED)
+    sc = eelume_study(est, t_final=T_FINAL)
+    ctrl = _core.TaskPriorityController(est, sc.tasks, sc.rank_threshold)
+    return est, plant, sc, ctrl
+
+
+def run(setup, laws=None, tasks=None, refs=None, **kw):
+    _, plant, sc, ctrl = setup
+    laws = sc.laws("gsta") if laws is None else laws
+    refs = sc.references if refs is None else refs
+    return simulate(plant, ctrl, laws, refs, sc.xi0, sc.zeta0, T_FINAL, sc.dt, tasks=tasks, **kw)
+
+
+def assert_same(a, b, tol=None):
+    """Both runs alike: bit for bit (tol None) or to ``tol``."""
+    check = (
+        np.testing.assert_array_equal
+        if tol is None
+        else (lambda x, y, err_msg: assert_close(x, y, tol, what=err_msg))
+    )
+    assert a.status == b.status == "ok"
+    for name in ("t", "xi", "zeta", "tau", "xi_final", "zeta_final"):
+        check(getattr(a, name), getattr(b, name), err_msg=name)
+    for i, (x, y) in enumerate(zip(a.tasks, b.tasks)):
+        assert (x.name, x.dim) == (y.name, y.dim)
+        for f in FIELDS:
+            u, v = getattr(x, f), getattr(y, f)
+            assert (u is None) == (v is None), f"task {i} {f}"
+            if u is not None:
+                assert u.flags.c_contiguous
+                check(u, v, err_msg=f"task {i} {f}")
+
+
+def python_tasks():
+    return [PyFrameTask("base"), PyFrameTask("end_effector"), PyJointTask()]
+
+
+# --------------------------------------------------------------------------------------
+# which path
+# --------------------------------------------------------------------------------------
+def test_evaluator_takes_built_ins_and_leaves_the_rest(setup):
+    est, _, sc, _ = setup
+    row = np.zeros(200)
+    cols = [(0, 10, 20, 30, 40), (50, 60, 70, 80, 90), (100, 110, 120, 130, 140)]
+    base_ref, ee_ref, joint_ref = sc.references
+    assert _core.LoopEvaluator(est, sc.tasks, sc.references, row, cols).native == [True, True, True]
+    mixed = [FrameTask("base"), PyFrameTask("end_effector"), JointTask()]
+    assert _core.LoopEvaluator(est, mixed, sc.references, row, cols).native == [True, False, True]
+    refs = [py_waypoints(base_ref), ee_ref, lambda t: joint_ref]
+    assert _core.LoopEvaluator(est, sc.tasks, refs, row, cols).native == [False, True, False]
+    # references that do not fit their task stay in Python (which raises or copes as before)
+    wrong = [joint_ref, ee_ref, JointReference(np.zeros(3))]
+    assert _core.LoopEvaluator(est, sc.tasks, wrong, row, cols).native == [False, True, False]
+
+
+def test_evaluator_rejects_a_bad_row(setup):
+    est, _, sc, _ = setup
+    cols = [(0, 10, 20, 30, 40)] * 3
+    with pytest.raises(ValueError, match=r"columns\[0\]"):
+        _core.LoopEvaluator(est, sc.tasks, sc.references, np.zeros(45), cols)
+    with pytest.raises(ValueError, match="column sets"):
+        _core.LoopEvaluator(est, sc.tasks, sc.references, np.zeros(200), cols[:2])
+    ro = np.zeros(200)
+    ro.flags.writeable = False
+    with pytest.raises(TypeError, match="row"):
+        _core.LoopEvaluator(est, sc.tasks, sc.references, ro, cols)
+
+
+def counting(monkeypatch, cls, name, counts):
+    original = getattr(cls, name)
+
+    def spy(self, *args, **kwargs):
+        counts[(cls.__name__, name)] = counts.get((cls.__name__, name), 0) + 1
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(cls, name, spy)
+
+
+SPIED = [
+    (FrameTask, "error"),
+    (FrameTask, "error_rate"),
+    (FrameTask, "value"),
+    (JointTask, "error"),
+    (JointTask, "error_rate"),
+    (MinJerkWaypoints, "evaluate"),
+    (GSTA, "command"),
+    (GSTA, "advance"),
+    (PD, "command"),
+]
+
+
+def test_built_ins_are_not_called_back(setup, monkeypatch):
+    counts = {}
+    for cls, name in SPIED:
+        counting(monkeypatch, cls, name, counts)
+    res = run(setup)
+    assert res.status == "ok" and res.t.size == round(T_FINAL / 0.01)
+    # only the one evaluation of the references at t = 0 that sizes the records
+    assert counts == {("MinJerkWaypoints", "evaluate"): 2}
+
+
+def test_subclasses_are_called_every_step(setup, monkeypatch):
+    _, _, sc, _ = setup
+    counts = {}
+    for cls, name in SPIED:
+        counting(monkeypatch, cls, name, counts)
+    K = round(T_FINAL / 0.01)
+    base_ref, ee_ref, joint_ref = sc.references
+    refs = [py_waypoints(base_ref), py_waypoints(ee_ref), joint_ref]
+    res = run(setup, laws=[PyGSTA(), PyGSTA(), PyPD(0.0, 10.0)], tasks=python_tasks(), refs=refs)
+    assert res.status == "ok"
+    for cls, name in SPIED:
+        per_step = 2 if cls in (FrameTask, MinJerkWaypoints, GSTA) else 1
+        extra = 2 if cls is MinJerkWaypoints else 0  # the sizing evaluation at t = 0
+        assert counts[(cls.__name__, name)] == per_step * K + extra, (cls, name)
+
+
+def test_an_override_changes_the_result(setup):
+    """A subclass that overrides a method is run as written, not as its parent."""
+    offset = np.array([0.01, -0.02, 0.03, 0.0, 0.0, 0.0])
+
+    class OffsetTask(FrameTask):
+        def error(self, model, xi, reference):
+            return super().error(model, xi, reference) + offset
+
+    class Delayed(MinJerkWaypoints):
+        def evaluate(self, t):
+            return super().evaluate(t - 0.5)
+
+    class HalfPD(PD):
+        def command(self, t, error, error_rate, x_ddot_d):
+            return 0.5 * super().command(t, error, error_rate, x_ddot_d)
+
+    _, _, sc, _ = setup
+    builtin = run(setup)
+    tasks = [FrameTask("base"), OffsetTask("end_effector"), JointTask()]
+    res = run(setup, tasks=tasks)
+    np.testing.assert_array_equal(res.tasks[1].error[0], builtin.tasks[1].error[0] + offset)
+    assert np.max(np.abs(res.xi - builtin.xi)) > 1e-6
+
+    w = sc.references[1]
+    refs = [sc.references[0], Delayed(w.times, w.positions, w.quaternions), sc.references[2]]
+    res = run(setup, refs=refs)
+    late = w.evaluate(res.t[-1] - 0.5)
+    np.testing.assert_array_equal(
+        res.tasks[1].reference[-1], np.concatenate((late.position, late.quaternion))
+    )
+    assert np.max(np.abs(res.tasks[1].error - builtin.tasks[1].error)) > 1e-6
+
+    laws = sc.laws("gsta")
+    laws[2] = HalfPD(0.0, 10.0)
+    res = run(setup, laws=laws)
+    a = res.tasks[2]
+    np.testing.assert_array_equal(a.acceleration, 0.5 * (0.0 - 10.0 * a.error_rate - 0.0 * a.error))
+
+
+# --------------------------------------------------------------------------------------
+# the stacked laws are the laws
+# --------------------------------------------------------------------------------------
+def law_pairs():
+    """Built-in laws and the same laws as pass-through subclasses, with uneven gains."""
+
+    def make(gsta, pd):
+        return [
+            gsta(A=np.linspace(0.5, 2.0, 6), B=1.5, L=[0.8, 1.0, 1.2, 0.5, 0.7, 0.9], Omega=2.0, eps=0.05),
+            gsta(
+                A=1.0,
+                B=np.linspace(0.5, 1.5, 6),
+                L=1.0,
+                Omega=np.linspace(2.0, 0.5, 6),
+                eps=0.01,
+                v0=0.01 * np.ones(6),
+            ),
+            pd(0.2, np.linspace(5.0, 10.0, 8)),
+        ]
+
+    return make(GSTA, PD), make(PyGSTA, PyPD)
+
+
+@pytest.mark.parametrize("transition", ["hard", "smooth"])
+def test_stacked_laws_equal_the_laws_bit_for_bit(setup, transition):
+    est, plant, sc, _ = setup
+    ctrl = _core.TaskPriorityController(
+        est, sc.tasks, sc.rank_threshold, rank_transition=transition, transition_width=[1.0, 1.5, 25.0]
+    )
+    stacked, each = law_pairs()
+    a = simulate(plant, ctrl, stacked, sc.references, sc.xi0, sc.zeta0, T_FINAL, sc.dt)
+    b = simulate(plant, ctrl, each, sc.references, sc.xi0, sc.zeta0, T_FINAL, sc.dt)
+    assert_same(a, b)
+    for x, y in zip(stacked[:2], each[:2]):
+        for name in ("v", "sigma", "v_dot"):
+            np.testing.assert_array_equal(getattr(x, name), getattr(y, name), err_msg=name)
+            assert getattr(x, name).base is None  # each law owns its arrays
+        np.testing.assert_array_equal(x.frozen_directions, y.frozen_directions)
+    assert np.linalg.norm(stacked[0].v) > 0.0
+
+
+def test_gsta_state_is_kept_per_law(setup):
+    """After the run each GSTA holds the state of its own task: its last sigma and the
+    integrator after the last advance (the record holds v before each advance)."""
+    laws, _ = law_pairs()
+    res = run(setup, laws=laws)
+    for law, rec in zip(laws[:2], res.tasks[:2]):
+        np.testing.assert_array_equal(law.sigma, rec.sigma[-1])
+        assert law.v.shape == (6,) and not np.array_equal(law.v, rec.v[-1])
+        np.testing.assert_array_equal(rec.sigma, rec.error_rate + law.Omega * rec.error)
+
+
+def test_stacked_laws_check_sizes_like_the_laws(setup):
+    with pytest.raises(ValueError, match="A: has 3 entries"):
+        run(setup, laws=[GSTA(A=[1.0, 1.0, 1.0]), GSTA(), PD(0.0, 10.0)])
+    with pytest.raises(ValueError, match="kd: has 6 entries, the task has dimension 8"):
+        run(setup, laws=[GSTA(), GSTA(), PD(0.0, np.ones(6))])
+    with pytest.raises(ValueError, match="GSTA: state has 2 entries"):
+        run(setup, laws=[GSTA(v0=[0.0, 0.0]), GSTA(), PD(0.0, 10.0)])
+
+
+def test_zero_steps_leave_the_laws_reset(setup):
+    _, plant, sc, ctrl = setup
+    laws = sc.laws("gsta")
+    res = simulate(plant, ctrl, laws, sc.references, sc.xi0, sc.zeta0, 0.0, sc.dt)
+    assert res.t.size == 0 and res.tasks[0].error.shape == (0, 6) and res.tasks[0].sigma.shape == (0, 6)
+    assert laws[0].v is None and laws[0].sigma is None
+
+
+# --------------------------------------------------------------------------------------
+# mixed stacks against the all-Python path
+# --------------------------------------------------------------------------------------
+def test_mixed_task_stack_matches_the_python_path(setup):
+    mixed = run(setup, tasks=[FrameTask("base"), PyFrameTask("end_effector"), JointTask()])
+    python = run(setup, tasks=python_tasks())
+    native = run(setup)
+    assert_same(mixed, python, TOL)
+    assert_same(native, python, TOL)
+
+
+def test_mixed_law_and_reference_stack_matches_the_python_path(setup):
+    _, _, sc, _ = setup
+    base_ref, ee_ref, joint_ref = sc.references
+    laws = [GSTA(), PyGSTA(), PD(0.0, 10.0)]
+    mixed = run(setup, laws=laws, refs=[base_ref, py_waypoints(ee_ref), lambda t: joint_ref])
+    python = run(
+        setup,
+        laws=[PyGSTA(), PyGSTA(), PyPD(0.0, 10.0)],
+        tasks=python_tasks(),
+        refs=[py_waypoints(base_ref), py_waypoints(ee_ref), joint_ref],
+    )
+    assert_same(mixed, python, TOL)
+
+
+def test_position_and_constant_references_match_the_python_path(setup):
+    est, plant, sc, _ = setup
+    p_ee, _ = est.frame_pose(sc.xi0, "end_effector")
+
+    class PyPosition(PositionTask):
+        pass
+
+    refs = [
+        PoseReference(np.zeros(3), acceleration=[0.001, 0.0, 0.0], angular_velocity=[0.0, 0.0, 0.01]),
+        PoseReference(p_ee + [0.2, -0.1, 0.1], velocity=[0.01, 0.0, 0.0]),
+        JointReference(eelume.THETA0 * 0.5, theta_dot=np.full(8, 0.01)),
+    ]
+    ctrl = _core.TaskPriorityController(
+        est, [FrameTask("base"), PositionTask("end_effector"), JointTask()], 1e-3
+    )
+    laws = lambda: [GSTA(), GSTA(A=2.0), PD(0.1, 5.0)]  # noqa: E731
+    args = (sc.xi0, sc.zeta0 + 0.05, T_FINAL, sc.dt)
+    fast = simulate(plant, ctrl, laws(), refs, *args)
+    python = simulate(
+        plant,
+        ctrl,
+        laws(),
+        refs,
+        *args,
+        tasks=[PyFrameTask("base"), PyPosition("end_effector"), PyJointTask()],
+    )
+    assert_same(fast, python, TOL)
+    assert fast.tasks[1].value.shape == (150, 3) and fast.tasks[1].sigma.shape == (150, 3)
+
+
+def test_progress_diagnostics_and_current(setup):
+    calls = []
+    kw = dict(diagnostics=25, current={"kind": "constant", "velocity": [0.1, 0.05, 0.0]})
+    fast = run(setup, progress=lambda k, n: calls.append((k, n)), **kw)
+    python = run(setup, tasks=python_tasks(), laws=[PyGSTA(), PyGSTA(), PyPD(0.0, 10.0)], **kw)
+    K = round(T_FINAL / 0.01)
+    assert calls == [(k, K) for k in range(1, K + 1)]
+    assert_same(fast, python, TOL)
+    for a, b in zip(fast.tasks, python.tasks):
+        assert a.diagnostics.keys() == b.diagnostics.keys() and len(a.diagnostics["t"]) == K // 25
+        for name in a.diagnostics:
+            assert_close(a.diagnostics[name], b.diagnostics[name], 1e-9, what=name)
+
+
+def test_first_step_records_equal_the_native_simulator(setup):
+    _, plant, sc, ctrl = setup
+    res = run(setup)
+    sim = _core.Simulator(plant, ctrl, sc.laws("gsta"), sc.references, sc.xi0, sc.zeta0, 0.01, sc.dt)
+    sim.run()
+    native = sim.result()
+    for a, b in zip(res.tasks, native.tasks):
+        for name in ("reference", "value", "error", "error_rate"):
+            np.testing.assert_array_equal(getattr(a, name)[0], getattr(b, name)[0], err_msg=name)
+
+
+def test_a_user_controller_gets_arrays_it_may_keep(setup):
+    """Only the Rust controller, which copies its arguments, is handed views of the row."""
+    _, plant, sc, ctrl = setup
+
+    class Keeping:
+        model, tasks, rank_transition = ctrl.model, ctrl.tasks, "hard"
+
+        def __init__(self):
+            self.seen = []
+
+        def compute(self, xi, zeta, accelerations):
+            self.seen.append(accelerations)
+            return ctrl.compute(xi, zeta, accelerations)
+
+    keeping = Keeping()
+    res = simulate(plant, keeping, sc.laws("gsta"), sc.references, sc.xi0, sc.zeta0, 0.1, sc.dt)
+    for k, acc in enumerate(keeping.seen):
+        for i, a in enumerate(acc):
+            np.testing.assert_array_equal(a, res.tasks[i].acceleration[k])
