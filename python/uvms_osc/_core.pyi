@@ -17,6 +17,7 @@ __all__ = [
     "Model",
     "TaskPriorityController",
     "Simulator",
+    "LoopEvaluator",
     "ThrusterAllocator",
     "run_batch",
     "DEFAULT_RANK_THRESHOLD",
@@ -238,3 +239,6 @@ class LoopEvaluator:
     def evaluate(self, t: float, xi: ArrayLike, zeta: ArrayLike) -> None:
         """Write the native tasks' reference value, value, error, error rate and
         feedforward at ``t`` and ``(xi, zeta)`` into the row."""
+    def store(self, offset: int, length: int, values: ArrayLike) -> bool:
+        """Copy ``values`` (``length`` floats) into ``row[offset:offset + length]``; True if
+        they are all finite."""

@@ -433,11 +433,19 @@ def simulate(
     # The Rust controller copies its arguments, so it can take views of the row; any other
     # controller gets fresh arrays every step.
     shared = isinstance(controller, _core.TaskPriorityController)
-    xi_v, zeta_v, tau_v, rank_v = (views[name] for name in ("xi", "zeta", "tau", "rank"))
-    state_v = row[: nq + nv]
+    rank_v = views["rank"]
     recorded = row[: lay.recorded]
-    xi_v[:] = xi
-    zeta_v[:] = zeta
+    if ev is not None:
+        store = ev.store
+    else:
+
+        def store(offset, length, values):
+            row[offset : offset + length] = values
+            return bool(np.isfinite(row[offset : offset + length]).all())
+
+    c_xi, c_zeta, c_tau = (lay.field(name).start for name in ("xi", "zeta", "tau"))
+    store(c_xi, nq, xi)
+    store(c_zeta, nv, zeta)
 
     diag_steps, diag_rows = [], []
     if diagnostics:
@@ -475,10 +483,9 @@ def simulate(
         accelerations = acc_v if shared else [a.copy() for a in acc_v]
         out = controller.compute(xi, zeta, accelerations)
         tau = np.asarray(out.tau, dtype=float)
-        tau_v[:] = tau
+        finite = store(c_tau, nv, tau)
         rank_v[:] = out.ranks
         ROWS[k] = recorded  # the state, tau and every task's numbers at the start of the step
-        finite = bool(np.isfinite(tau_v).all())
         weights = out.transition_weights if smooth else None
         held = False
         if lag is not None and finite:
@@ -516,9 +523,7 @@ def simulate(
             xi, zeta = np.asarray(xi, dtype=float), np.asarray(zeta, dtype=float)
         else:
             xi, zeta = integrators.step(plant, xi, zeta, tau_plant, dt, integrator, current=flow)
-        xi_v[:] = xi
-        zeta_v[:] = zeta
-        if not np.isfinite(state_v).all():
+        if not (store(c_xi, nq, xi) & store(c_zeta, nv, zeta)):
             status = f"non-finite state after t={t:.4f}"
             break
         if progress is not None:

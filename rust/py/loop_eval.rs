@@ -202,6 +202,41 @@ impl PyLoopEvaluator {
         })
     }
 
+    /// Copies `values` (`length` floats) into `row[offset:offset + length]`; returns whether
+    /// all of them are finite. `simulate` stores the state and `tau` with it, which is also
+    /// its check for a run that went non-finite.
+    fn store(
+        &self,
+        py: Python<'_>,
+        offset: usize,
+        length: usize,
+        values: &Bound<'_, PyAny>,
+    ) -> PyResult<bool> {
+        let values = match values.extract::<numpy::PyReadonlyArray1<'_, f64>>() {
+            Ok(a) if a.is_c_contiguous() => a,
+            _ => super::py_modules::numpy_ascontiguousarray(py)?
+                .call1((values, "float64"))?
+                .extract::<numpy::PyReadonlyArray1<'_, f64>>()
+                .map_err(|_| PyValueError::new_err("values: expected a 1-D float array"))?,
+        };
+        let v = values.as_slice()?;
+        if v.len() != length {
+            return Err(PyValueError::new_err(format!("values: expected {length} numbers, got {}", v.len())));
+        }
+        let row = self.row.bind(py);
+        let mut row = row.try_readwrite().map_err(|e| PyValueError::new_err(format!("row: {e}")))?;
+        let row = row.as_slice_mut()?;
+        let Some(dst) = offset.checked_add(v.len()).and_then(|end| row.get_mut(offset..end)) else {
+            return Err(PyValueError::new_err(format!(
+                "values: {} numbers at offset {offset} do not fit a row of {}",
+                v.len(),
+                row.len()
+            )));
+        };
+        dst.copy_from_slice(v);
+        Ok(v.iter().all(|x| x.is_finite()))
+    }
+
     fn __repr__(&self) -> String {
         format!("LoopEvaluator({} of {} tasks native)", self.items.len(), self.native.len())
     }

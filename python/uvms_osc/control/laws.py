@@ -263,6 +263,12 @@ def _stack(gains, dims) -> np.ndarray:
     return np.concatenate([np.broadcast_to(g, (d,)) for g, d in zip(gains, dims)]).astype(float)
 
 
+# bound once: the stacks call them a few dozen times a step on arrays of a dozen numbers,
+# where the lookup and keyword parsing would cost as much as the arithmetic
+_mul, _add, _sub, _div = np.multiply, np.add, np.subtract, np.divide
+_tanh, _abs, _sqrt = np.tanh, np.abs, np.sqrt
+
+
 class _PDStack:
     """Built-in :class:`PD` laws of several tasks as one set of coordinates.
 
@@ -275,17 +281,16 @@ class _PDStack:
         for law, d in zip(laws, dims):
             _check_size(law.kp, d, "kp")
             _check_size(law.kd, d, "kd")
-        self.kp = _stack([law.kp for law in laws], dims)
-        self.kd = _stack([law.kd for law in laws], dims)
-        self.e, self.e_dot, self.x_ddot_d, self.a = e, e_dot, x_ddot_d, a
-        self._t = np.empty(e.size)
+        kp = _stack([law.kp for law in laws], dims)
+        kd = _stack([law.kd for law in laws], dims)
+        self._args = (kp, kd, e, e_dot, x_ddot_d, a, np.empty(e.size))
 
     def command(self):
-        t = self._t
-        np.multiply(self.kd, self.e_dot, out=t)  # a = x_ddot_d - kd e_dot - kp e  (23)
-        np.subtract(self.x_ddot_d, t, out=self.a)
-        np.multiply(self.kp, self.e, out=t)
-        np.subtract(self.a, t, out=self.a)
+        kp, kd, e, e_dot, x_ddot_d, a, t = self._args
+        _mul(kd, e_dot, t)  # a = x_ddot_d - kd e_dot - kp e  (23)
+        _sub(x_ddot_d, t, a)
+        _mul(kp, e, t)
+        _sub(a, t, a)
 
 
 class _GSTAStack:
@@ -301,71 +306,83 @@ class _GSTAStack:
     """
 
     def __init__(self, laws, dims, tasks, e, e_dot, x_ddot_d, a, sigma, v):
-        self.laws, self.dims, self.tasks = list(laws), list(dims), list(tasks)
+        self.laws, self.dims = list(laws), list(dims)
         for law, d in zip(self.laws, self.dims):
             law._check_dim(d)
-        self.Omega = _stack([law.Omega for law in self.laws], dims)
-        self.eps = _stack([law.eps for law in self.laws], dims)
-        self.L = _stack([law.L for law in self.laws], dims)
-        self.L15 = _stack([1.5 * law.L for law in self.laws], dims)
-        self.LL = _stack([law.L * law.L for law in self.laws], dims)
-        self.negA = _stack([-law.A for law in self.laws], dims)
-        self.negB = _stack([-law.B for law in self.laws], dims)
-        self.e, self.e_dot, self.x_ddot_d, self.a, self.sigma, self.v = e, e_dot, x_ddot_d, a, sigma, v
         n = e.size
-        self.v_dot = np.empty(n)
-        self._sg, self._sq, self._t1, self._t2, self._t3 = (np.empty(n) for _ in range(5))
-        self.parts = []
+        self.sigma, self.v, self.v_dot = sigma, v, np.empty(n)
+        self._args = (
+            e,
+            e_dot,
+            x_ddot_d,
+            a,
+            sigma,
+            v,
+            self.v_dot,
+            _stack([law.Omega for law in self.laws], dims),
+            _stack([law.eps for law in self.laws], dims),
+            _stack([law.L for law in self.laws], dims),
+            _stack([1.5 * law.L for law in self.laws], dims),
+            _stack([law.L * law.L for law in self.laws], dims),
+            _stack([-law.A for law in self.laws], dims),
+            _stack([-law.B for law in self.laws], dims),
+            np.full(n, 0.5),
+            *(np.empty(n) for _ in range(5)),
+        )
+        self._parts = []
         start = 0
-        for law, d in zip(self.laws, self.dims):
+        for i, law, d in zip(tasks, self.laws, self.dims):
             sl = slice(start, start + d)
             v[sl] = np.zeros(d) if law.v is None else law.v
-            self.parts.append((d, v[sl], self.v_dot[sl]))
+            self._parts.append((i, d, v[sl], self.v_dot[sl]))
             start += d
         self._frozen = [None] * len(self.laws)
 
     def command(self):
-        s, sg, sq, t1, t2, t3 = self.sigma, self._sg, self._sq, self._t1, self._t2, self._t3
-        np.multiply(self.Omega, self.e, out=t1)
-        np.add(self.e_dot, t1, out=s)  # (26) sigma = e_dot + Omega e
-        np.divide(s, self.eps, out=sg)
-        np.tanh(sg, out=sg)  # sgn(s) = tanh(s / eps)
-        np.abs(s, out=sq)
-        np.sqrt(sq, out=sq)
-        np.multiply(sq, sg, out=sq)  # [s]^(1/2)
-        np.multiply(self.L, s, out=t1)
-        np.add(sq, t1, out=t1)  # phi1 = [s]^(1/2) + L s  (25)
-        np.multiply(0.5, sg, out=t2)
-        np.multiply(self.L15, sq, out=t3)
-        np.add(t2, t3, out=t2)
-        np.multiply(self.LL, s, out=t3)
-        np.add(t2, t3, out=t2)  # phi2 = 1/2 sgn(s) + 3/2 L [s]^(1/2) + L^2 s  (25)
-        np.multiply(self.negB, t2, out=self.v_dot)  # v_dot = -B phi2  (28)
-        np.multiply(self.Omega, self.e_dot, out=t2)
-        np.subtract(self.x_ddot_d, t2, out=t2)  # x_ddot_r = x_ddot_d - Omega e_dot
-        a = self.a
-        np.multiply(self.negA, t1, out=a)
-        np.add(a, self.v, out=a)
-        np.add(a, t2, out=a)  # a = -A phi1 + v + x_ddot_r  (28)
+        e, e_dot, x_ddot_d, a, s, v, v_dot, Om, eps, L, L15, LL, negA, negB, half, sg, sq, t1, t2, t3 = (
+            self._args
+        )
+        _mul(Om, e, t1)
+        _add(e_dot, t1, s)  # (26) sigma = e_dot + Omega e
+        _div(s, eps, sg)
+        _tanh(sg, sg)  # sgn(s) = tanh(s / eps)
+        _abs(s, sq)
+        _sqrt(sq, sq)
+        _mul(sq, sg, sq)  # [s]^(1/2)
+        _mul(L, s, t1)
+        _add(sq, t1, t1)  # phi1 = [s]^(1/2) + L s  (25)
+        _mul(half, sg, t2)
+        _mul(L15, sq, t3)
+        _add(t2, t3, t2)
+        _mul(LL, s, t3)
+        _add(t2, t3, t2)  # phi2 = 1/2 sgn(s) + 3/2 L [s]^(1/2) + L^2 s  (25)
+        _mul(negB, t2, v_dot)  # v_dot = -B phi2  (28)
+        _mul(Om, e_dot, t2)
+        _sub(x_ddot_d, t2, t2)  # x_ddot_r = x_ddot_d - Omega e_dot
+        _mul(negA, t1, a)
+        _add(a, v, a)
+        _add(a, t2, a)  # a = -A phi1 + v + x_ddot_r  (28)
 
     def advance(self, dt, bases, weights=None, held_ranks=None):
         """``v += dt U diag(w) U^T v_dot`` per law, ``U = bases[task]`` (``GSTA.advance``);
         ``weights`` per task (smooth transition) or None; ``held_ranks`` (per task) holds the
         integrators with zero weights (the anti-windup)."""
-        for j, (d, v, v_dot) in enumerate(self.parts):
-            i = self.tasks[j]
+        for j, (i, d, v, v_dot) in enumerate(self._parts):
             U = bases[i]
             if U is None:
-                v += dt * v_dot
+                _add(v, dt * v_dot, v)
                 self._frozen[j] = np.zeros((d, 0))
                 continue
-            U = np.asarray(U, dtype=float).reshape(d, -1)
+            if not (type(U) is np.ndarray and U.dtype == np.float64 and U.ndim == 2 and U.shape[0] == d):
+                U = np.asarray(U, dtype=float).reshape(d, -1)
             c = U.T @ v_dot
             if held_ranks is not None:
                 c = np.zeros(held_ranks[i]).reshape(U.shape[1]) * c
             elif weights is not None:
                 c = np.asarray(weights[i], dtype=float).reshape(U.shape[1]) * c
-            v += dt * (U @ c)
+            p = U @ c
+            _mul(dt, p, p)
+            _add(v, p, v)
             self._frozen[j] = U
 
     def finish(self):
