@@ -260,7 +260,12 @@ class GSTA(TaskLaw):
 # --------------------------------------------------------------------------------------
 def _stack(gains, dims) -> np.ndarray:
     """Per-coordinate values of diagonal gains (scalars broadcast), concatenated."""
-    return np.concatenate([np.broadcast_to(g, (d,)) for g, d in zip(gains, dims)]).astype(float)
+    out = np.empty(sum(dims))
+    start = 0
+    for g, d in zip(gains, dims):
+        out[start : start + d] = g
+        start += d
+    return out
 
 
 # bound once: the stacks call them a few dozen times a step on arrays of a dozen numbers,
