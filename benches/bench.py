@@ -16,8 +16,10 @@ What is timed (the nominal Eelume at THETA0 with a nonzero zeta, unless said oth
   reference model), the study's three tasks;
 - one closed-loop step: ``_core.Simulator.step()`` (native, called from Python); one step
   of ``uvms_osc.simulate`` with the Rust controller and plant and the Python GSTA laws (a
-  200-step run divided by 200); one step of ``simulate`` with the NumPy reference model and
-  controller (a shorter run);
+  200-step run divided by 200, setup included), once with the built-in tasks and laws (the
+  fast path: ``_core.LoopEvaluator`` and the stacked laws) and once with user-defined
+  subclasses of them (every task and law through its Python methods); one step of
+  ``simulate`` with the NumPy reference model and controller (a shorter run);
 - the whole native study, PD and GSTA, 60 s at 100 Hz each (``Simulator.run()``), seconds;
 - ``_core.run_batch`` throughput (simulated seconds per wall second) on 4 simulators of
   10 s with threads=1 and threads=2, and the 2-vs-1 scaling;
@@ -40,9 +42,11 @@ from pathlib import Path
 import numpy as np
 
 from uvms_osc import _core, eelume
+from uvms_osc.control.laws import GSTA, PD
 from uvms_osc.reference.controller import TaskPriorityController as RefController
-from uvms_osc.scenarios.eelume_study import eelume_study
+from uvms_osc.scenarios.eelume_study import GSTA_GAINS, KD_JOINTS, eelume_study
 from uvms_osc.simulation import simulate
+from uvms_osc.tasks import FrameTask, JointTask
 
 TESTS = Path(__file__).resolve().parent.parent / "tests" / "python"
 
@@ -155,6 +159,20 @@ def bench_closed_loop(q: dict) -> dict:
 
     out["simulate step (Python loop, Rust ctrl+plant)"] = median_run_us(
         python_loop, steps, repeats=q["loop_repeats"]
+    )
+
+    # the same loop with user-defined tasks and laws (pass-through subclasses, which the
+    # exact-class rule keeps off the fast path): every task and law through its methods
+    tasks = [type("UserFrameTask", (FrameTask,), {})(f) for f in ("base", "end_effector")]
+    tasks.append(type("UserJointTask", (JointTask,), {})())
+    user_gsta, user_pd = type("UserGSTA", (GSTA,), {}), type("UserPD", (PD,), {})
+
+    def user_loop():
+        laws = [user_gsta(**GSTA_GAINS), user_gsta(**GSTA_GAINS), user_pd(0.0, KD_JOINTS)]
+        simulate(plant, ctrl2, laws, sc2.references, sc2.xi0, sc2.zeta0, sc2.t_final, sc2.dt, tasks=tasks)
+
+    out["simulate step (Python loop, user-defined tasks and laws)"] = median_run_us(
+        user_loop, steps, repeats=q["loop_repeats"]
     )
 
     # the NumPy reference loop
@@ -319,6 +337,10 @@ def run(quick: bool) -> dict:
     )
     derived["speedup per closed-loop step: Python loop with Rust / native Simulator.step"] = (
         results["simulate step (Python loop, Rust ctrl+plant)"]
+        / results["Simulator.step (native, from Python)"]
+    )
+    derived["Python loop with user-defined tasks and laws / native Simulator.step"] = (
+        results["simulate step (Python loop, user-defined tasks and laws)"]
         / results["Simulator.step (native, from Python)"]
     )
     derived["speedup controller.compute: NumPy reference / Rust"] = (
