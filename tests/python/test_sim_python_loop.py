@@ -7,8 +7,9 @@ What is proved here:
   through their Python methods; a subclass that overrides one (and does not opt in with its
   own ``native_spec``) is, every step, and its override shows in the results;
 - the stacked built-in laws are the laws: a run with them equals, bit for bit, a run with
-  pass-through subclasses that ``simulate`` calls law by law, and leaves every law object in
-  the same state;
+  pass-through subclasses that ``simulate`` calls law by law (hard and smooth transition,
+  and the anti-windup hold of a saturated allocation), and leaves every law object in the
+  same state;
 - a mixed stack (one user-defined task, reference or law among built-ins) gives the result
   of the all-Python path to rounding, with ``progress``, ``diagnostics``, ``current`` and the
   smooth rank transition;
@@ -385,3 +386,30 @@ def test_a_user_controller_gets_arrays_it_may_keep(setup):
     for k, acc in enumerate(keeping.seen):
         for i, a in enumerate(acc):
             np.testing.assert_array_equal(a, res.tasks[i].acceleration[k])
+
+
+def test_stacked_laws_hold_like_the_laws_under_saturation():
+    """With real actuators the anti-windup advances with zero weights on saturated steps;
+    the stacked GSTA holds on exactly the steps, and to exactly the values, of the laws."""
+    from uvms_osc import ThrusterAllocator
+    from uvms_osc.simulation import SATURATION_TOL
+
+    estimate = eelume.model(limits=eelume.ASSUMED_LIMITS)
+    plant = eelume.model(eelume.PERTURBED, limits=eelume.ASSUMED_LIMITS)
+    sc = eelume_study(estimate, t_final=T_FINAL)
+    ctrl = _core.TaskPriorityController(estimate, sc.tasks, sc.rank_threshold)
+    alloc = ThrusterAllocator(estimate, regularization=1e-6)
+    stacked, each = law_pairs()
+    # an initial push that the thrusters cannot match on about a quarter of the steps
+    args = (sc.references, sc.xi0, sc.zeta0 + 0.03, T_FINAL, sc.dt)
+    a = simulate(plant, ctrl, stacked, *args, allocator=alloc)
+    b = simulate(plant, ctrl, each, *args, allocator=alloc)
+    assert_same(a, b)
+    np.testing.assert_array_equal(a.u_actual, b.u_actual)
+    lower, upper = plant.actuator_limits
+    scale = np.maximum(1.0, np.abs(a.tau).max(axis=1))
+    sat = np.any((a.u_command <= lower) | (a.u_command >= upper), axis=1)
+    held = sat & (np.abs(a.allocation_residual).max(axis=1) > SATURATION_TOL * scale)
+    assert held.any() and not held.all()
+    dv = np.abs(np.diff(a.tasks[0].v, axis=0)).max(axis=1)
+    assert np.all(dv[held[:-1]] == 0.0)
