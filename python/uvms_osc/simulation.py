@@ -250,14 +250,22 @@ class _Layout:
     reads and writes one contiguous slice (:class:`~uvms_osc.control.laws._GSTAStack`,
     ``_PDStack``). "Built-in" is the exact-class rule of the native protocol
     (:func:`uvms_osc._native.mirrored`): a subclass that does not define ``native_spec``
-    itself may override ``command`` and is called through its methods.
+    itself may override ``command`` and is called through its methods, and so is a GSTA
+    object that several tasks share.
     """
 
     TASK_BLOCKS = ("error", "error_rate", "acceleration")
 
     def __init__(self, nq, nv, dims, vdims, laws):
         r = len(dims)
-        self.gsta = [i for i in range(r) if isinstance(laws[i], GSTA) and mirrored(laws[i], GSTA)]
+        # A GSTA object shared by several tasks shares one state among them: kept on the
+        # methods path, which does exactly that (a shared PD is stateless and stacks fine).
+        shared = {id(law) for law in laws if sum(other is law for other in laws) > 1}
+        self.gsta = [
+            i
+            for i in range(r)
+            if isinstance(laws[i], GSTA) and mirrored(laws[i], GSTA) and id(laws[i]) not in shared
+        ]
         self.pd = [i for i in range(r) if isinstance(laws[i], PD) and mirrored(laws[i], PD)]
         builtin = set(self.gsta) | set(self.pd)
         self.other = [i for i in range(r) if i not in builtin]

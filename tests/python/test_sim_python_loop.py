@@ -413,3 +413,14 @@ def test_stacked_laws_hold_like_the_laws_under_saturation():
     assert held.any() and not held.all()
     dv = np.abs(np.diff(a.tasks[0].v, axis=0)).max(axis=1)
     assert np.all(dv[held[:-1]] == 0.0)
+
+
+def test_a_gsta_shared_by_two_tasks_runs_as_before(setup):
+    """One GSTA object for both pose tasks shares its state between them, as simulate always
+    did by calling it per task; it is not stacked into two independent integrators."""
+    shared = GSTA()
+    res = run(setup, laws=[shared, shared, PD(0.0, 10.0)])
+    same = PyGSTA()
+    ref = run(setup, laws=[same, same, PyPD(0.0, 10.0)])
+    assert_same(res, ref)
+    np.testing.assert_array_equal(shared.v, same.v)
