@@ -206,11 +206,10 @@ class GSTA(TaskLaw):
             self._frozen = np.zeros((self.v.size, 0))
             return
         U = np.asarray(controllable_basis, dtype=float).reshape(self.v.size, -1)
-        if weights is None:
-            self.v = self.v + dt * (U @ (U.T @ self.v_dot))  # v += dt P v_dot, P = U U^T
-        else:
-            w = np.asarray(weights, dtype=float).reshape(U.shape[1])
-            self.v = self.v + dt * (U @ (w * (U.T @ self.v_dot)))  # P = U diag(w) U^T
+        c = np.dot(self.v_dot, U)  # U^T v_dot
+        if weights is not None:
+            c = np.asarray(weights, dtype=float).reshape(U.shape[1]) * c
+        self.v = self.v + dt * np.dot(U, c)  # v += dt P v_dot, P = U diag(w) U^T (w = 1: U U^T)
         self._frozen = U
 
     @property
@@ -271,7 +270,8 @@ def _stack(gains, dims) -> np.ndarray:
 # bound once: the stacks call them a few dozen times a step on arrays of a dozen numbers,
 # where the lookup and keyword parsing would cost as much as the arithmetic
 _mul, _add, _sub, _div = np.multiply, np.add, np.subtract, np.divide
-_tanh, _abs, _sqrt = np.tanh, np.abs, np.sqrt
+_tanh, _abs, _sqrt, _dot = np.tanh, np.abs, np.sqrt, np.dot
+_F64 = np.dtype(np.float64)
 
 
 class _PDStack:
@@ -378,14 +378,14 @@ class _GSTAStack:
                 _add(v, dt * v_dot, v)
                 self._frozen[j] = np.zeros((d, 0))
                 continue
-            if not (type(U) is np.ndarray and U.dtype == np.float64 and U.ndim == 2 and U.shape[0] == d):
+            if not (type(U) is np.ndarray and U.dtype is _F64 and U.ndim == 2 and U.shape[0] == d):
                 U = np.asarray(U, dtype=float).reshape(d, -1)
-            c = U.T @ v_dot
+            c = _dot(v_dot, U)  # U^T v_dot, as GSTA.advance
             if held_ranks is not None:
                 c = np.zeros(held_ranks[i]).reshape(U.shape[1]) * c
             elif weights is not None:
                 c = np.asarray(weights[i], dtype=float).reshape(U.shape[1]) * c
-            p = U @ c
+            p = _dot(U, c)
             _mul(dt, p, p)
             _add(v, p, v)
             self._frozen[j] = U
