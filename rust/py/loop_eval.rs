@@ -15,7 +15,7 @@
 //! in the same order as the native loop (`Reference::evaluate`, `TaskKind::error`, the
 //! frame Jacobian for `J zeta - x_dot_d`, `frame_pose`), so the two loops agree bit for bit
 //! on these numbers. No task law runs here: the laws and their state stay in Python.
-use super::convert::{native, vec_arg, xi_arg};
+use super::convert::{vec_arg, xi_arg};
 use super::model::PyModel;
 use crate::algorithms::{forward_kinematics, frame_jacobian, frame_pose};
 use crate::control::TaskKind;
@@ -25,7 +25,7 @@ use crate::sim::Reference;
 use crate::spatial::rot_to_quat;
 use nalgebra::DMatrix;
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
-use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use std::sync::{Arc, Mutex};
 
@@ -48,6 +48,16 @@ struct Scratch {
     value: Vec<f64>,
     rate: Vec<f64>,
     accel: Vec<f64>,
+}
+
+/// Runs `f`, turning a panic into a RuntimeError (no Rust panic reaches Python). Unlike
+/// `convert::native` it keeps the GIL: a step's evaluation is about a microsecond, less than
+/// releasing and retaking the GIL costs, and releasing it would let another Python thread
+/// take the interpreter in the middle of a simulation step.
+fn guarded<T>(f: impl FnOnce() -> T) -> PyResult<T> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).map_err(|_| {
+        PyRuntimeError::new_err("internal error in the uvms_osc core (please report): LoopEvaluator.evaluate")
+    })
 }
 
 #[pyclass(name = "LoopEvaluator", module = "uvms_osc._core", frozen)]
@@ -163,7 +173,7 @@ impl PyLoopEvaluator {
         let mut row = row.try_readwrite().map_err(|e| PyValueError::new_err(format!("row: {e}")))?;
         let row = row.as_slice_mut()?;
         let items = &self.items;
-        native(py, || {
+        guarded(|| {
             let mut guard = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
             let Scratch { data, J, value, rate, accel } = &mut *guard;
             forward_kinematics(m, data, xi);
