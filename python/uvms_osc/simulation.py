@@ -16,6 +16,16 @@ One step, as ``docs/design.md`` fixes it:
 Task errors are computed with the controller's model (``controller.model`` if it has one,
 otherwise the plant): the state ``(xi, zeta)`` is measured, the task coordinates follow
 from the kinematics, which the estimate knows exactly.
+
+The per-step work is kept small for the built-in pieces, chosen once per run by the
+exact-class rule of the native protocol (``docs/design.md``): on a Rust model, built-in tasks
+with built-in references are evaluated in one native call a step
+(:class:`uvms_osc._core.LoopEvaluator`, the native ``Simulator``'s own functions), and the
+built-in ``PD`` and ``GSTA`` laws run stacked, as one NumPy vector each, with the same
+operations as the laws themselves (their state stays in Python and goes back to each law
+object). Every other task, reference and law is called through its methods, per task, as
+step 1-3 say. Every number of a step lives in one preallocated row, copied once into the
+recording.
 """
 
 from __future__ import annotations
