@@ -166,9 +166,13 @@ class GSTA(TaskLaw):
         self._frozen = None
 
     def _ensure_state(self, dim):
+        self._check_dim(dim)
         if self.v is None:
             self.v = np.zeros(dim)
-        elif self.v.size != dim:
+
+    def _check_dim(self, dim):
+        """Raise ValueError if the state or a gain does not fit a task of dimension ``dim``."""
+        if self.v is not None and self.v.size != dim:
             raise ValueError(f"GSTA: state has {self.v.size} entries, the task has dimension {dim}")
         for g, name in ((self.A, "A"), (self.B, "B"), (self.L, "L"), (self.Omega, "Omega")):
             _check_size(g, dim, name)
@@ -202,11 +206,10 @@ class GSTA(TaskLaw):
             self._frozen = np.zeros((self.v.size, 0))
             return
         U = np.asarray(controllable_basis, dtype=float).reshape(self.v.size, -1)
-        if weights is None:
-            self.v = self.v + dt * (U @ (U.T @ self.v_dot))  # v += dt P v_dot, P = U U^T
-        else:
-            w = np.asarray(weights, dtype=float).reshape(U.shape[1])
-            self.v = self.v + dt * (U @ (w * (U.T @ self.v_dot)))  # P = U diag(w) U^T
+        c = np.dot(self.v_dot, U)  # U^T v_dot
+        if weights is not None:
+            c = np.asarray(weights, dtype=float).reshape(U.shape[1]) * c
+        self.v = self.v + dt * np.dot(U, c)  # v += dt P v_dot, P = U diag(w) U^T (w = 1: U U^T)
         self._frozen = U
 
     @property
@@ -249,3 +252,150 @@ class GSTA(TaskLaw):
             "eps": self.eps,
             "v0": None if self._v0 is None else self._v0.tolist(),
         }
+
+
+# --------------------------------------------------------------------------------------
+# stacked built-in laws (the per-step work of uvms_osc.simulate)
+# --------------------------------------------------------------------------------------
+def _stack(gains, dims) -> np.ndarray:
+    """Per-coordinate values of diagonal gains (scalars broadcast), concatenated."""
+    out = np.empty(sum(dims))
+    start = 0
+    for g, d in zip(gains, dims):
+        out[start : start + d] = g
+        start += d
+    return out
+
+
+# bound once: the stacks call them a few dozen times a step on arrays of a dozen numbers,
+# where the lookup and keyword parsing would cost as much as the arithmetic
+_mul, _add, _sub, _div = np.multiply, np.add, np.subtract, np.divide
+_tanh, _abs, _sqrt, _dot = np.tanh, np.abs, np.sqrt, np.dot
+_F64 = np.dtype(np.float64)
+
+
+class _PDStack:
+    """Built-in :class:`PD` laws of several tasks as one set of coordinates.
+
+    :meth:`command` is :meth:`PD.command` of every law at once: the same elementwise
+    operations in the same order, so the same numbers. ``e``, ``e_dot``, ``x_ddot_d`` and
+    ``a`` are 1-D views (the stacked coordinates) that the caller fills and reads.
+    """
+
+    def __init__(self, laws, dims, e, e_dot, x_ddot_d, a):
+        for law, d in zip(laws, dims):
+            _check_size(law.kp, d, "kp")
+            _check_size(law.kd, d, "kd")
+        kp = _stack([law.kp for law in laws], dims)
+        kd = _stack([law.kd for law in laws], dims)
+        self._args = (kp, kd, e, e_dot, x_ddot_d, a, np.empty(e.size))
+
+    def command(self):
+        kp, kd, e, e_dot, x_ddot_d, a, t = self._args
+        _mul(kd, e_dot, t)  # a = x_ddot_d - kd e_dot - kp e  (23)
+        _sub(x_ddot_d, t, a)
+        _mul(kp, e, t)
+        _sub(a, t, a)
+
+
+class _GSTAStack:
+    """Built-in :class:`GSTA` laws of several tasks as one set of coordinates.
+
+    :meth:`command` and :meth:`advance` are :meth:`GSTA.command` and :meth:`GSTA.advance` of
+    every law at once, with the same elementwise operations in the same order (the gain
+    products ``1.5 L``, ``L L``, ``-A``, ``-B`` are formed once; they are the left operands
+    that ``GSTA.command`` forms first), so the same numbers. The integrator state ``v`` lives
+    in the caller's array ``v`` (a view; ``v`` before the step's advance is what the caller
+    records), ``sigma`` likewise; :meth:`finish` hands each law its own copies of ``v``,
+    ``sigma`` and ``v_dot`` and its last controllable basis, as if it had run alone.
+    """
+
+    def __init__(self, laws, dims, tasks, e, e_dot, x_ddot_d, a, sigma, v):
+        self.laws, self.dims = list(laws), list(dims)
+        for law, d in zip(self.laws, self.dims):
+            law._check_dim(d)
+        n = e.size
+        self.sigma, self.v, self.v_dot = sigma, v, np.empty(n)
+        self._args = (
+            e,
+            e_dot,
+            x_ddot_d,
+            a,
+            sigma,
+            v,
+            self.v_dot,
+            _stack([law.Omega for law in self.laws], dims),
+            _stack([law.eps for law in self.laws], dims),
+            _stack([law.L for law in self.laws], dims),
+            _stack([1.5 * law.L for law in self.laws], dims),
+            _stack([law.L * law.L for law in self.laws], dims),
+            _stack([-law.A for law in self.laws], dims),
+            _stack([-law.B for law in self.laws], dims),
+            np.full(n, 0.5),
+            *(np.empty(n) for _ in range(5)),
+        )
+        self._parts = []
+        start = 0
+        for i, law, d in zip(tasks, self.laws, self.dims):
+            sl = slice(start, start + d)
+            v[sl] = np.zeros(d) if law.v is None else law.v
+            self._parts.append((i, d, v[sl], self.v_dot[sl]))
+            start += d
+        self._frozen = [None] * len(self.laws)
+
+    def command(self):
+        e, e_dot, x_ddot_d, a, s, v, v_dot, Om, eps, L, L15, LL, negA, negB, half, sg, sq, t1, t2, t3 = (
+            self._args
+        )
+        _mul(Om, e, t1)
+        _add(e_dot, t1, s)  # (26) sigma = e_dot + Omega e
+        _div(s, eps, sg)
+        _tanh(sg, sg)  # sgn(s) = tanh(s / eps)
+        _abs(s, sq)
+        _sqrt(sq, sq)
+        _mul(sq, sg, sq)  # [s]^(1/2)
+        _mul(L, s, t1)
+        _add(sq, t1, t1)  # phi1 = [s]^(1/2) + L s  (25)
+        _mul(half, sg, t2)
+        _mul(L15, sq, t3)
+        _add(t2, t3, t2)
+        _mul(LL, s, t3)
+        _add(t2, t3, t2)  # phi2 = 1/2 sgn(s) + 3/2 L [s]^(1/2) + L^2 s  (25)
+        _mul(negB, t2, v_dot)  # v_dot = -B phi2  (28)
+        _mul(Om, e_dot, t2)
+        _sub(x_ddot_d, t2, t2)  # x_ddot_r = x_ddot_d - Omega e_dot
+        _mul(negA, t1, a)
+        _add(a, v, a)
+        _add(a, t2, a)  # a = -A phi1 + v + x_ddot_r  (28)
+
+    def advance(self, dt, bases, weights=None, held_ranks=None):
+        """``v += dt U diag(w) U^T v_dot`` per law, ``U = bases[task]`` (``GSTA.advance``);
+        ``weights`` per task (smooth transition) or None; ``held_ranks`` (per task) holds the
+        integrators with zero weights (the anti-windup)."""
+        for j, (i, d, v, v_dot) in enumerate(self._parts):
+            U = bases[i]
+            if U is None:
+                _add(v, dt * v_dot, v)
+                self._frozen[j] = np.zeros((d, 0))
+                continue
+            if not (type(U) is np.ndarray and U.dtype is _F64 and U.ndim == 2 and U.shape[0] == d):
+                U = np.asarray(U, dtype=float).reshape(d, -1)
+            c = _dot(v_dot, U)  # U^T v_dot, as GSTA.advance
+            if held_ranks is not None:
+                c = np.zeros(held_ranks[i]).reshape(U.shape[1]) * c
+            elif weights is not None:
+                c = np.asarray(weights[i], dtype=float).reshape(U.shape[1]) * c
+            p = _dot(U, c)
+            _mul(dt, p, p)
+            _add(v, p, v)
+            self._frozen[j] = U
+
+    def finish(self):
+        """Give every law its state after the run: ``v``, ``sigma`` and ``v_dot`` of its last
+        step (copies) and the controllable basis of its last advance."""
+        start = 0
+        for law, d, frozen in zip(self.laws, self.dims, self._frozen):
+            sl = slice(start, start + d)
+            law.v, law.sigma, law.v_dot = self.v[sl].copy(), self.sigma[sl].copy(), self.v_dot[sl].copy()
+            law._frozen = frozen
+            start += d
