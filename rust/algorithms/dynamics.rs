@@ -14,81 +14,141 @@ pub fn factor_mass_matrix(data: &mut Data) -> Result<()> {
     cholesky_in_place(&data.M, &mut data.L)
 }
 
+/// `A = L L^T` for a symmetric positive definite `A` (only its lower triangle is read); the
+/// strict upper triangle of `L` is set to zero.
+///
+/// The Cholesky-Crout (dot-product) form, Golub and Van Loan, Matrix Computations (4th ed.,
+/// 2013), sec. 4.2.5: `L[i, j] = (A[i, j] - sum_{k<j} L[i, k] L[j, k]) / L[j, j]`, with the
+/// diagonal the square root of the same expression for `i = j`. Rows are taken two at a
+/// time (`L[i, k]`, `L[i+1, k]` are adjacent in the column-major storage and share `L[j, k]`),
+/// and every entry subtracts its products in the order `k = 0, 1, ..., j-1`.
 pub(crate) fn cholesky_in_place(A: &DMatrix<f64>, L: &mut DMatrix<f64>) -> Result<()> {
     let n = A.nrows();
+    let a = A.as_slice();
+    let l = L.as_mut_slice();
+    assert!(a.len() == n * n && l.len() == n * n, "cholesky: A and L must be n x n");
+    let at = |r: usize, c: usize| r + n * c;
     for j in 0..n {
-        let mut d = A[(j, j)];
-        for k in 0..j {
-            d -= L[(j, k)] * L[(j, k)];
-        }
-        if !(d > 0.0) {
-            return Err(Error::Numerical(format!(
-                "mass matrix is not positive definite (pivot {j} = {d:e})"
-            )));
-        }
-        let d = d.sqrt();
-        L[(j, j)] = d;
-        for i in (j + 1)..n {
-            let mut s = A[(i, j)];
-            for k in 0..j {
-                s -= L[(i, k)] * L[(j, k)];
+        // SAFETY (every access below): r, c < n, so r + n c < n * n = a.len() = l.len().
+        unsafe {
+            let mut i = j;
+            while i + 1 < n {
+                let (mut s0, mut s1) = (*a.get_unchecked(at(i, j)), *a.get_unchecked(at(i + 1, j)));
+                for k in 0..j {
+                    let c = *l.get_unchecked(at(j, k));
+                    s0 -= *l.get_unchecked(at(i, k)) * c;
+                    s1 -= *l.get_unchecked(at(i + 1, k)) * c;
+                }
+                *l.get_unchecked_mut(at(i, j)) = s0;
+                *l.get_unchecked_mut(at(i + 1, j)) = s1;
+                i += 2;
             }
-            L[(i, j)] = s / d;
-        }
-        for i in 0..j {
-            L[(i, j)] = 0.0;
+            if i < n {
+                let mut s = *a.get_unchecked(at(i, j));
+                for k in 0..j {
+                    s -= *l.get_unchecked(at(i, k)) * *l.get_unchecked(at(j, k));
+                }
+                *l.get_unchecked_mut(at(i, j)) = s;
+            }
+            let d = *l.get_unchecked(at(j, j));
+            if !(d > 0.0) {
+                return Err(Error::Numerical(format!(
+                    "mass matrix is not positive definite (pivot {j} = {d:e})"
+                )));
+            }
+            let d = d.sqrt();
+            *l.get_unchecked_mut(at(j, j)) = d;
+            for i in (j + 1)..n {
+                *l.get_unchecked_mut(at(i, j)) /= d;
+            }
+            for i in 0..j {
+                *l.get_unchecked_mut(at(i, j)) = 0.0;
+            }
         }
     }
     Ok(())
 }
 
-/// Solves `L L^T x = b` in place.
+/// Solves `L L^T x = b` in place: forward substitution `y_i = (b_i - sum_{k<i} L[i, k] y_k)
+/// / L[i, i]`, then back substitution `x_i = (y_i - sum_{k>i} L[k, i] x_k) / L[i, i]`.
 pub fn solve_mass_matrix(L: &DMatrix<f64>, x: &mut [f64]) {
     let n = L.nrows();
-    for i in 0..n {
-        let mut s = x[i];
-        for k in 0..i {
-            s -= L[(i, k)] * x[k];
+    let l = L.as_slice();
+    assert!(l.len() == n * n && x.len() >= n, "solve_mass_matrix: L must be n x n, x of length n");
+    let at = |r: usize, c: usize| r + n * c;
+    // SAFETY (every access below): r, c, i, k < n.
+    unsafe {
+        for i in 0..n {
+            let mut s = *x.get_unchecked(i);
+            for k in 0..i {
+                s -= *l.get_unchecked(at(i, k)) * *x.get_unchecked(k);
+            }
+            *x.get_unchecked_mut(i) = s / *l.get_unchecked(at(i, i));
         }
-        x[i] = s / L[(i, i)];
-    }
-    for i in (0..n).rev() {
-        let mut s = x[i];
-        for k in (i + 1)..n {
-            s -= L[(k, i)] * x[k];
+        for i in (0..n).rev() {
+            let mut s = *x.get_unchecked(i);
+            for k in (i + 1)..n {
+                s -= *l.get_unchecked(at(k, i)) * *x.get_unchecked(k);
+            }
+            *x.get_unchecked_mut(i) = s / *l.get_unchecked(at(i, i));
         }
-        x[i] = s / L[(i, i)];
     }
 }
 
-/// `M^-1 = L^-T L^-1` from the Cholesky factor: the triangular inverse into `Linv`, then the
-/// symmetric product into `out` (n^3/3 multiply-adds, against n^3 for n solves).
+/// `M^-1 = L^-T L^-1` from the Cholesky factor (LAPACK's `dpotri`: the triangular inverse,
+/// `dtrtri`, then the symmetric product on one triangle, `dlauum`): n^3/3 multiply-adds,
+/// against n^3 for n solves. `Linv` receives `L^-1` (strict upper triangle zero); `out` the
+/// full `M^-1`, both triangles written from the same number, so it is exactly symmetric.
 pub fn inverse_from_cholesky(L: &DMatrix<f64>, Linv: &mut DMatrix<f64>, out: &mut DMatrix<f64>) {
     let n = L.nrows();
     let l = L.as_slice();
     let li = Linv.as_mut_slice();
+    assert!(
+        l.len() == n * n && li.len() == n * n && out.len() == n * n,
+        "inverse_from_cholesky: L, Linv and out must be n x n"
+    );
+    let at = |r: usize, c: usize| r + n * c;
     li.fill(0.0);
-    // Column j of L^-1 by forward substitution on e_j (column-major: x[r + n c]).
-    for j in 0..n {
-        li[j + n * j] = 1.0 / l[j + n * j];
-        for i in (j + 1)..n {
-            let mut s = 0.0;
-            for k in j..i {
-                s += l[i + n * k] * li[k + n * j];
+    // SAFETY (every access below): r, c < n, so r + n c < n * n.
+    unsafe {
+        // Column j of L^-1 by forward substitution on e_j:
+        // Linv[i, j] = -(sum_{k=j}^{i-1} L[i, k] Linv[k, j]) / L[i, i] for i > j.
+        for j in 0..n {
+            *li.get_unchecked_mut(at(j, j)) = 1.0 / *l.get_unchecked(at(j, j));
+            for i in (j + 1)..n {
+                let mut s = 0.0;
+                for k in j..i {
+                    s += *l.get_unchecked(at(i, k)) * *li.get_unchecked(at(k, j));
+                }
+                *li.get_unchecked_mut(at(i, j)) = -s / *l.get_unchecked(at(i, i));
             }
-            li[i + n * j] = -s / l[i + n * i];
         }
-    }
-    let li = Linv.as_slice();
-    let o = out.as_mut_slice();
-    for j in 0..n {
-        for i in 0..=j {
-            // Minv[i, j] = sum_{k >= j} Linv[k, i] Linv[k, j]  (Linv lower, so k >= max(i, j) = j)
-            let ci = &li[i * n + j..(i + 1) * n];
-            let cj = &li[j * n + j..(j + 1) * n];
-            let v: f64 = ci.iter().zip(cj).map(|(a, b)| a * b).sum();
-            o[i + n * j] = v;
-            o[j + n * i] = v;
+        // Minv[i, j] = sum_{k >= j} Linv[k, i] Linv[k, j] (i <= j; Linv lower, so k >= j),
+        // two i at a time (they share Linv[k, j]).
+        let o = out.as_mut_slice();
+        for j in 0..n {
+            let mut i = 0;
+            while i + 1 <= j {
+                let (mut v0, mut v1) = (0.0, 0.0);
+                for k in j..n {
+                    let c = *li.get_unchecked(at(k, j));
+                    v0 += *li.get_unchecked(at(k, i)) * c;
+                    v1 += *li.get_unchecked(at(k, i + 1)) * c;
+                }
+                *o.get_unchecked_mut(at(i, j)) = v0;
+                *o.get_unchecked_mut(at(j, i)) = v0;
+                *o.get_unchecked_mut(at(i + 1, j)) = v1;
+                *o.get_unchecked_mut(at(j, i + 1)) = v1;
+                i += 2;
+            }
+            if i == j {
+                let mut v = 0.0;
+                for k in j..n {
+                    let c = *li.get_unchecked(at(k, j));
+                    v += c * c;
+                }
+                *o.get_unchecked_mut(at(j, j)) = v;
+            }
         }
     }
 }
