@@ -2,7 +2,7 @@
 //! api.md schema and validated on the way (errors name the field path).
 use crate::error::{Error, Result};
 use crate::hydro::damping::Damping;
-use crate::spatial::{rigid_inertia, rpy, Xform, M3, M6, V3, V6};
+use crate::spatial::{rigid_inertia, rpy, JointKind, Xform, M3, M6, V3, V6};
 use crate::spec::ModelSpec;
 use nalgebra::{Matrix6, SymmetricEigen};
 
@@ -16,6 +16,9 @@ pub struct Link {
     pub X_PJ: Xform,
     /// Unit joint axis in the joint (= link) frame.
     pub axis: V3,
+    /// Cached from `X_PJ` and `axis`: whether the link rotation is a coordinate-plane
+    /// rotation the kernels can apply cheaply (`General` for the base).
+    pub joint: JointKind,
     /// Rigid body plus added mass, about the link origin, link axes (design.md).
     pub inertia: M6,
     /// `M_RB` and `M_A` apart (their sum is `inertia`), for the relative-velocity terms of a
@@ -201,6 +204,7 @@ impl Model {
                 parent,
                 X_PJ,
                 axis,
+                joint: if i == 0 { JointKind::General } else { JointKind::of(&X_PJ.R, &axis) },
                 inertia,
                 rigid,
                 added_mass,

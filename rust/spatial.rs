@@ -255,34 +255,255 @@ impl Xform {
                 Q12[i][j] = dotr(&T[1], i, j);
             }
         }
-        // Row i of Q11 S is (row i of Q11) x p; column j of S X is p x (column j of X).
-        let mut P12 = [[0.0; 3]; 3];
-        for i in 0..3 {
-            for j in 0..3 {
-                let (a, b) = ((j + 1) % 3, (j + 2) % 3);
-                P12[i][j] = Q12[i][j] - (Q11[i][a] * p[b] - Q11[i][b] * p[a]);
-            }
-        }
-        let s_col = |X: &[[f64; 3]; 3], i: usize, j: usize| {
-            let (a, b) = ((i + 1) % 3, (i + 2) % 3);
-            p[a] * X[b][j] - p[b] * X[a][j]
-        };
-        let mut out = M6::zeros();
-        for j in 0..3 {
-            for i in 0..3 {
-                out[(i, j)] = Q11[i][j];
-                out[(i, 3 + j)] = P12[i][j];
-                out[(3 + j, i)] = P12[i][j];
-            }
-            for i in 0..=j {
-                // (S P12)_ij + (S Q12)_ji
-                let v = Q22[i][j] + s_col(&P12, i, j) + s_col(&Q12, j, i);
-                out[(3 + i, 3 + j)] = v;
-                out[(3 + j, 3 + i)] = v;
-            }
-        }
-        out
+        shifted(&Q11, &Q12, &Q22, p)
     }
+}
+
+/// How a revolute joint turns its link against the parent, cached per link by `Model` (the
+/// distinction Pinocchio draws between `JointModelRevoluteX/Y/Z` and
+/// `JointModelRevoluteUnaligned`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JointKind {
+    /// The joint frame is parallel to the parent's (`X_PJ.R = I`) and the axis is `+-e_k`:
+    /// `X_P.R` is then a rotation in the coordinate plane `(a, b) = ((k+1) % 3, (k+2) % 3)`,
+    /// `R[a, a] = R[b, b] = c`, `R[b, a] = -R[a, b] = s`, `R[k, k] = 1`, zero elsewhere
+    /// (`forward_kinematics` builds it so). A product with it costs 4 multiplications per
+    /// 3-vector instead of 9. The `*_aligned::<K>` methods of [`Xform`] use it.
+    Aligned(usize),
+    /// Anything else (the base, a tilted joint frame, an oblique axis).
+    General,
+}
+
+impl JointKind {
+    /// The kind of a joint with placement rotation `R_PJ` and unit `axis`.
+    pub fn of(R_PJ: &M3, axis: &V3) -> JointKind {
+        if *R_PJ != M3::identity() {
+            return JointKind::General;
+        }
+        for k in 0..3 {
+            let (a, b) = plane(k);
+            if axis[k].abs() == 1.0 && axis[a] == 0.0 && axis[b] == 0.0 {
+                return JointKind::Aligned(k);
+            }
+        }
+        JointKind::General
+    }
+}
+
+/// `S^T f` for the motion subspace `S = [0; axis]` of a revolute joint of this kind: the
+/// joint torque of a wrench `f`. For `Aligned(k)` it is the one nonzero product of the full
+/// dot product, so the same number.
+#[inline(always)]
+pub fn subspace_dot(kind: JointKind, axis: &V3, f: &V6) -> f64 {
+    match kind {
+        JointKind::Aligned(k) => axis[k] * f[3 + k],
+        JointKind::General => axis[0] * f[3] + axis[1] * f[4] + axis[2] * f[5],
+    }
+}
+
+/// `I S` for `S = [0; axis]` (a column of the CRBA), as [`subspace_dot`] is `S^T f`.
+#[inline(always)]
+pub fn inertia_times_subspace(kind: JointKind, axis: &V3, I: &M6) -> V6 {
+    match kind {
+        JointKind::Aligned(k) => V6::from_fn(|r, _| I[(r, 3 + k)] * axis[k]),
+        JointKind::General => {
+            V6::from_fn(|r, _| I[(r, 3)] * axis[0] + I[(r, 4)] * axis[1] + I[(r, 5)] * axis[2])
+        }
+    }
+}
+
+/// The coordinate plane `(a, b)` of a rotation about `e_k`, in the cyclic order that makes
+/// `R[b, a] = sin`.
+#[inline(always)]
+pub const fn plane(k: usize) -> (usize, usize) {
+    ((k + 1) % 3, (k + 2) % 3)
+}
+
+/// The rotation by `(c, s) = (cos, sin)` about `e_k` ([`JointKind::Aligned`]), exactly.
+#[inline(always)]
+pub fn aligned_rotation(k: usize, c: f64, s: f64) -> M3 {
+    let (a, b) = plane(k);
+    let mut R = M3::identity();
+    R[(a, a)] = c;
+    R[(b, b)] = c;
+    R[(b, a)] = s;
+    R[(a, b)] = -s;
+    R
+}
+
+/// `R x` for `R` of [`JointKind::Aligned`]`(K)`, `(c, s)` its cosine and sine. Each entry is
+/// the sum of the same two nonzero products, in the same order, as the full product `R x`,
+/// so the result is the same to the bit.
+#[inline(always)]
+fn rot_aligned<const K: usize>(c: f64, s: f64, x: &[f64; 3]) -> [f64; 3] {
+    let (a, b) = plane(K);
+    let mut y = *x;
+    y[a] = c * x[a] - s * x[b];
+    y[b] = s * x[a] + c * x[b];
+    y
+}
+
+/// `R^T x` for `R` of [`JointKind::Aligned`]`(K)`.
+#[inline(always)]
+fn rot_t_aligned<const K: usize>(c: f64, s: f64, x: &[f64; 3]) -> [f64; 3] {
+    let (a, b) = plane(K);
+    let mut y = *x;
+    y[a] = c * x[a] + s * x[b];
+    y[b] = c * x[b] - s * x[a];
+    y
+}
+
+#[inline(always)]
+fn v3(x: &[f64; 3]) -> V3 {
+    V3::new(x[0], x[1], x[2])
+}
+
+impl Xform {
+    #[inline(always)]
+    fn cos_sin<const K: usize>(&self) -> (f64, f64) {
+        let (a, b) = plane(K);
+        (self.R[(a, a)], self.R[(b, a)])
+    }
+
+    /// [`Xform::force_to_parent`] for `R` of [`JointKind::Aligned`]`(K)` (14 multiplications
+    /// instead of 24).
+    #[inline(always)]
+    pub fn force_to_parent_aligned<const K: usize>(&self, f: &V6) -> V6 {
+        let (c, s) = self.cos_sin::<K>();
+        let ff = v3(&rot_aligned::<K>(c, s, &[f[0], f[1], f[2]]));
+        let n = v3(&rot_aligned::<K>(c, s, &[f[3], f[4], f[5]])) + self.p.cross(&ff);
+        join(&ff, &n)
+    }
+
+    /// [`Xform::motion_to_child`] for `R` of [`JointKind::Aligned`]`(K)`.
+    #[inline(always)]
+    pub fn motion_to_child_aligned<const K: usize>(&self, V: &V6) -> V6 {
+        let (c, s) = self.cos_sin::<K>();
+        let w = ang(V);
+        let v = lin(V) + w.cross(&self.p);
+        let v = rot_t_aligned::<K>(c, s, &[v[0], v[1], v[2]]);
+        let w = rot_t_aligned::<K>(c, s, &[w[0], w[1], w[2]]);
+        V6::new(v[0], v[1], v[2], w[0], w[1], w[2])
+    }
+
+    /// [`Xform::force_to_parent`] by the kind of the joint.
+    #[inline(always)]
+    pub fn force_to_parent_by(&self, kind: JointKind, f: &V6) -> V6 {
+        match kind {
+            JointKind::Aligned(0) => self.force_to_parent_aligned::<0>(f),
+            JointKind::Aligned(1) => self.force_to_parent_aligned::<1>(f),
+            JointKind::Aligned(2) => self.force_to_parent_aligned::<2>(f),
+            _ => self.force_to_parent(f),
+        }
+    }
+
+    /// [`Xform::motion_to_child`] by the kind of the joint.
+    #[inline(always)]
+    pub fn motion_to_child_by(&self, kind: JointKind, V: &V6) -> V6 {
+        match kind {
+            JointKind::Aligned(0) => self.motion_to_child_aligned::<0>(V),
+            JointKind::Aligned(1) => self.motion_to_child_aligned::<1>(V),
+            JointKind::Aligned(2) => self.motion_to_child_aligned::<2>(V),
+            _ => self.motion_to_child(V),
+        }
+    }
+
+    /// [`Xform::inertia_to_parent`] by the kind of the joint.
+    #[inline(always)]
+    pub fn inertia_to_parent_by(&self, kind: JointKind, I: &M6) -> M6 {
+        match kind {
+            JointKind::Aligned(0) => self.inertia_to_parent_aligned::<0>(I),
+            JointKind::Aligned(1) => self.inertia_to_parent_aligned::<1>(I),
+            JointKind::Aligned(2) => self.inertia_to_parent_aligned::<2>(I),
+            _ => self.inertia_to_parent(I),
+        }
+    }
+
+    /// [`Xform::inertia_to_parent`] for `R` of [`JointKind::Aligned`]`(K)`: the same two
+    /// stages, `Q_ab = R I_ab R^T` and then the shift by `p`, but the rotation touches only
+    /// the rows and columns `a, b` of each block (about 60 multiplications instead of 144 for
+    /// the three blocks; 100 in all against 190). The rotated blocks are the full stage's
+    /// sums without its zero products, so the result is the same to the bit.
+    #[inline]
+    pub fn inertia_to_parent_aligned<const K: usize>(&self, I: &M6) -> M6 {
+        let (c, s) = self.cos_sin::<K>();
+        // The blocks, upper triangle of the symmetric ones read and mirrored.
+        let blk = |r0: usize, c0: usize, sym: bool| {
+            let mut X = [[0.0; 3]; 3];
+            for i in 0..3 {
+                for j in 0..3 {
+                    X[i][j] = if sym && i > j { I[(r0 + j, c0 + i)] } else { I[(r0 + i, c0 + j)] };
+                }
+            }
+            X
+        };
+        // Q = R X R^T: T = R X column by column, then Q = T R^T row by row
+        // (row i of Q is R times row i of T).
+        let rotate = |X: [[f64; 3]; 3], sym: bool| {
+            let mut T = X;
+            for j in 0..3 {
+                let col = rot_aligned::<K>(c, s, &[X[0][j], X[1][j], X[2][j]]);
+                for i in 0..3 {
+                    T[i][j] = col[i];
+                }
+            }
+            let mut Q = T;
+            for i in 0..3 {
+                if !(sym && i == K) {
+                    Q[i] = rot_aligned::<K>(c, s, &T[i]);
+                }
+            }
+            if sym {
+                // Row K of T is row K of X, so `Q[K][j] = (R X_K)[j]`, which for a symmetric
+                // X is the same sum as `Q[j][K] = (R X^K)[j]`: take it from there. Q[K][K]
+                // = X[K][K] is already in place. (Only the upper triangle is read on.)
+                for j in (K + 1)..3 {
+                    Q[K][j] = Q[j][K];
+                }
+            }
+            Q
+        };
+        let Q11 = rotate(blk(0, 0, true), true);
+        let Q12 = rotate(blk(0, 3, false), false);
+        let Q22 = rotate(blk(3, 3, true), true);
+        shifted(&Q11, &Q12, &Q22, &self.p)
+    }
+}
+
+/// The shift stage of [`Xform::inertia_to_parent`]: the inertia with rotated blocks `Q_ab`,
+/// re-expressed about a point at `-p`: `P11 = Q11`, `P12 = Q12 - Q11 S`,
+/// `P22 = Q22 + S P12 + (S Q12)^T` (`S = S(p)`, every product a cross product; `Q11`, `Q22`
+/// symmetric, read on the upper triangle), exactly symmetric.
+#[inline(always)]
+fn shifted(Q11: &[[f64; 3]; 3], Q12: &[[f64; 3]; 3], Q22: &[[f64; 3]; 3], p: &V3) -> M6 {
+    // Row i of Q11 S is (row i of Q11) x p; column j of S X is p x (column j of X).
+    let mut P12 = [[0.0; 3]; 3];
+    for i in 0..3 {
+        for j in 0..3 {
+            let (a, b) = ((j + 1) % 3, (j + 2) % 3);
+            let (qa, qb) = (Q11[i.min(a)][i.max(a)], Q11[i.min(b)][i.max(b)]);
+            P12[i][j] = Q12[i][j] - (qa * p[b] - qb * p[a]);
+        }
+    }
+    let s_col = |X: &[[f64; 3]; 3], i: usize, j: usize| {
+        let (a, b) = ((i + 1) % 3, (i + 2) % 3);
+        p[a] * X[b][j] - p[b] * X[a][j]
+    };
+    let mut out = M6::zeros();
+    for j in 0..3 {
+        for i in 0..3 {
+            out[(i, j)] = Q11[i.min(j)][i.max(j)];
+            out[(i, 3 + j)] = P12[i][j];
+            out[(3 + j, i)] = P12[i][j];
+        }
+        for i in 0..=j {
+            // (S P12)_ij + (S Q12)_ji
+            let v = Q22[i][j] + s_col(&P12, i, j) + s_col(Q12, j, i);
+            out[(3 + i, 3 + j)] = v;
+            out[(3 + j, 3 + i)] = v;
+        }
+    }
+    out
 }
 
 /// Rigid-body spatial inertia about the link origin, link axes:
@@ -365,6 +586,39 @@ mod tests {
             }
         }
         assert_eq!(X.inertia_to_parent(&upper), got);
+    }
+
+    #[test]
+    fn aligned_kernels_are_the_general_ones_to_the_bit() {
+        // For a rotation about +-e_k (JointKind::Aligned), the cheap kernels drop only zero
+        // products of the general ones, so they must agree exactly, for any symmetric I.
+        let B = M6::from_fn(|i, j| ((i * 7 + j * 2) as f64 * 0.61).cos());
+        let I = B * B.transpose() + M6::identity();
+        let V = V6::new(0.1, -0.2, 0.3, 0.7, -0.4, 0.5);
+        let p = V3::new(0.35, -0.12, 0.07);
+        for k in 0..3 {
+            for th in [0.4f64, -2.3, 3.1] {
+                let X = Xform::new(aligned_rotation(k, th.cos(), th.sin()), p);
+                let a = V3::from_fn(|i, _| if i == k { 1.0 } else { 0.0 });
+                assert!((X.R - axis_angle(&a, th)).norm() < 1e-15);
+                let kind = JointKind::Aligned(k);
+                assert_eq!(X.inertia_to_parent_by(kind, &I), X.inertia_to_parent(&I));
+                assert_eq!(X.force_to_parent_by(kind, &V), X.force_to_parent(&V));
+                assert_eq!(X.motion_to_child_by(kind, &V), X.motion_to_child(&V));
+                assert_eq!(subspace_dot(kind, &a, &V), a.dot(&ang(&V)));
+                assert_eq!(inertia_times_subspace(kind, &a, &I), I * join(&V3::zeros(), &a));
+            }
+        }
+    }
+
+    #[test]
+    fn joint_kind_is_aligned_only_for_a_parallel_frame_and_a_coordinate_axis() {
+        let I3 = M3::identity();
+        assert_eq!(JointKind::of(&I3, &V3::new(0.0, 0.0, 1.0)), JointKind::Aligned(2));
+        assert_eq!(JointKind::of(&I3, &V3::new(0.0, -1.0, 0.0)), JointKind::Aligned(1));
+        assert_eq!(JointKind::of(&I3, &V3::new(1.0, 0.0, 0.0)), JointKind::Aligned(0));
+        assert_eq!(JointKind::of(&I3, &V3::new(0.6, 0.8, 0.0)), JointKind::General);
+        assert_eq!(JointKind::of(&rpy(0.0, 0.0, 0.1), &V3::new(0.0, 0.0, 1.0)), JointKind::General);
     }
 
     #[test]

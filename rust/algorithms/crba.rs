@@ -9,7 +9,7 @@
 //! `F = Ic_i S_i` carried to the root wrench by wrench (`M[j, i] = S_j^T F` on the way).
 use crate::data::Data;
 use crate::model::Model;
-use crate::spatial::V6;
+use crate::spatial::{inertia_times_subspace, subspace_dot};
 
 pub fn crba(model: &Model, data: &mut Data) {
     let nb = model.n_links();
@@ -19,7 +19,7 @@ pub fn crba(model: &Model, data: &mut Data) {
     }
     for i in (1..nb).rev() {
         let p = model.links[i].parent;
-        let Ip = data.X_P[i].inertia_to_parent(&data.Ic[i]);
+        let Ip = data.X_P[i].inertia_to_parent_by(model.links[i].joint, &data.Ic[i]);
         data.Ic[p] += Ip;
     }
     // Column-major nv x nv; every index below is `r + nv c` with r, c < nv (the base block,
@@ -35,16 +35,15 @@ pub fn crba(model: &Model, data: &mut Data) {
         }
     }
     for i in 1..nb {
-        let axis = &model.links[i].axis;
+        let (axis, kind) = (&model.links[i].axis, model.links[i].joint);
         let di = Model::dof(i);
         // F = Ic_i S_i, S_i = [0; axis].
-        let Ic = &data.Ic[i];
-        let mut F = V6::from_fn(|r, _| Ic[(r, 3)] * axis[0] + Ic[(r, 4)] * axis[1] + Ic[(r, 5)] * axis[2]);
+        let mut F = inertia_times_subspace(kind, axis, &data.Ic[i]);
         // SAFETY (all writes below): di, dj = 5 + link index < nv, r < 6.
-        unsafe { *M.get_unchecked_mut(at(di, di)) = axis[0] * F[3] + axis[1] * F[4] + axis[2] * F[5] };
+        unsafe { *M.get_unchecked_mut(at(di, di)) = subspace_dot(kind, axis, &F) };
         let mut j = i;
         loop {
-            F = data.X_P[j].force_to_parent(&F);
+            F = data.X_P[j].force_to_parent_by(model.links[j].joint, &F);
             j = model.links[j].parent;
             if j == 0 {
                 for r in 0..6 {
@@ -55,9 +54,8 @@ pub fn crba(model: &Model, data: &mut Data) {
                 }
                 break;
             }
-            let aj = &model.links[j].axis;
             let dj = Model::dof(j);
-            let m = aj[0] * F[3] + aj[1] * F[4] + aj[2] * F[5];
+            let m = subspace_dot(model.links[j].joint, &model.links[j].axis, &F);
             unsafe {
                 *M.get_unchecked_mut(at(dj, di)) = m;
                 *M.get_unchecked_mut(at(di, dj)) = m;

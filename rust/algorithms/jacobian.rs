@@ -3,7 +3,7 @@
 //! All need `forward_kinematics` first.
 use crate::data::Data;
 use crate::model::Model;
-use crate::spatial::{ang, crm, join, lin, Xform, V6};
+use crate::spatial::{ang, crm, join, lin, JointKind, Xform, V6};
 use nalgebra::DMatrix;
 
 /// Pose of frame `f` in the inertial frame.
@@ -35,7 +35,11 @@ pub fn frame_jacobian(model: &Model, data: &Data, f: usize, J: &mut DMatrix<f64>
     while i != 0 {
         let link = &model.links[i];
         let X = &data.X_I[i];
-        let a = X.R * link.axis;
+        // R axis; for an aligned joint (axis = +-e_k) the one nonzero product per entry.
+        let a = match link.joint {
+            JointKind::Aligned(k) => X.R.column(k) * link.axis[k],
+            JointKind::General => X.R * link.axis,
+        };
         let m = a.cross(&(p_f - X.p));
         let d = Model::dof(i);
         for k in 0..3 {
@@ -56,8 +60,9 @@ pub fn frame_bias_acceleration(model: &Model, data: &mut Data, f: usize) -> V6 {
         let link = &model.links[i];
         // Links off the path are computed too; a tree sweep is as cheap as finding the path.
         // S_i theta_dot_i is the joint's share of V_i.
-        let qd = data.V[i] - data.X_P[i].motion_to_child(&data.V[link.parent]);
-        data.a[i] = data.X_P[i].motion_to_child(&data.a[link.parent]) + crm(&data.V[i], &qd);
+        let X = &data.X_P[i];
+        let qd = data.V[i] - X.motion_to_child_by(link.joint, &data.V[link.parent]);
+        data.a[i] = X.motion_to_child_by(link.joint, &data.a[link.parent]) + crm(&data.V[i], &qd);
     }
     let L = fr.link;
     let (a, V) = (data.a[L], data.V[L]);
@@ -97,7 +102,7 @@ fn thruster_columns(model: &Model, data: &Data, B: &mut DMatrix<f64>) {
         while i != 0 {
             let link = &model.links[i];
             B[(Model::dof(i), c)] = link.axis.dot(&ang(&w));
-            w = data.X_P[i].force_to_parent(&w);
+            w = data.X_P[i].force_to_parent_by(link.joint, &w);
             i = link.parent;
         }
         for r in 0..6 {

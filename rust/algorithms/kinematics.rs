@@ -1,7 +1,7 @@
 //! Forward kinematics: link poses from `xi`, link body velocities from `zeta`.
 use crate::data::Data;
 use crate::model::Model;
-use crate::spatial::{axis_angle, quat_to_rot, unit_quat, Xform, V3, V6};
+use crate::spatial::{aligned_rotation, axis_angle, plane, quat_to_rot, unit_quat, JointKind, Xform, V3, V6};
 
 /// Fills `X_P` and `X_I`. Cost: one Rodrigues rotation and one compose per joint.
 pub fn forward_kinematics(model: &Model, data: &mut Data, xi: &[f64]) {
@@ -14,9 +14,31 @@ pub fn forward_kinematics(model: &Model, data: &mut Data, xi: &[f64]) {
         let link = &model.links[i];
         let theta = xi[7 + i - 1];
         // Link frame = joint frame rotated by theta about the axis (api.md).
-        let X = Xform::new(link.X_PJ.R * axis_angle(&link.axis, theta), link.X_PJ.p);
+        let Xp = &data.X_I[link.parent];
+        let (X, XI) = match link.joint {
+            JointKind::Aligned(k) => {
+                // R_PJ = I, axis = +-e_k: the rotation in the plane (a, b) by +-theta, built
+                // exactly, and R_I = R_I,parent R with columns a, b mixed (12 multiplications
+                // instead of 27 for the product and 12 for the Rodrigues formula).
+                let (s, c) = theta.sin_cos();
+                let s = s * link.axis[k];
+                let (a, b) = plane(k);
+                let X = Xform::new(aligned_rotation(k, c, s), link.X_PJ.p);
+                let mut R = Xp.R;
+                for r in 0..3 {
+                    let (xa, xb) = (Xp.R[(r, a)], Xp.R[(r, b)]);
+                    R[(r, a)] = xa * c + xb * s;
+                    R[(r, b)] = xb * c - xa * s;
+                }
+                (X, Xform::new(R, Xp.p + Xp.R * X.p))
+            }
+            JointKind::General => {
+                let X = Xform::new(link.X_PJ.R * axis_angle(&link.axis, theta), link.X_PJ.p);
+                (X, Xp.compose(&X))
+            }
+        };
         data.X_P[i] = X;
-        data.X_I[i] = data.X_I[link.parent].compose(&X);
+        data.X_I[i] = XI;
     }
 }
 
@@ -26,7 +48,7 @@ pub fn forward_velocity(model: &Model, data: &mut Data, zeta: &[f64]) {
     for i in 1..model.n_links() {
         let link = &model.links[i];
         let qd = zeta[Model::dof(i)];
-        let mut V = data.X_P[i].motion_to_child(&data.V[link.parent]);
+        let mut V = data.X_P[i].motion_to_child_by(link.joint, &data.V[link.parent]);
         V[3] += link.axis[0] * qd;
         V[4] += link.axis[1] * qd;
         V[5] += link.axis[2] * qd;

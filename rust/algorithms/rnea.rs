@@ -74,7 +74,7 @@ pub fn rnea_in(
         } else {
             let qd = zeta[Model::dof(i)];
             let qdd = zeta_dot.map(|zd| zd[Model::dof(i)]).unwrap_or(0.0);
-            let mut a = data.X_P[i].motion_to_child(&data.a[link.parent]);
+            let mut a = data.X_P[i].motion_to_child_by(link.joint, &data.a[link.parent]);
             if terms.coriolis || zeta_dot.is_some() {
                 let S = V6::new(0.0, 0.0, 0.0, link.axis[0], link.axis[1], link.axis[2]);
                 if terms.coriolis {
@@ -121,7 +121,7 @@ pub fn rnea_in(
         let link = &model.links[i];
         let f = data.f[i];
         out[Model::dof(i)] = link.axis[0] * f[3] + link.axis[1] * f[4] + link.axis[2] * f[5];
-        let fp = data.X_P[i].force_to_parent(&f);
+        let fp = data.X_P[i].force_to_parent_by(link.joint, &f);
         data.f[link.parent] += fp;
     }
     out[..6].copy_from_slice(data.f[0].as_slice());

@@ -12,7 +12,7 @@ use uvms_osc_core::algorithms::{
     step, thruster_matrix, Integrator, Terms,
 };
 use uvms_osc_core::hydro::current::Flow;
-use uvms_osc_core::spatial::{rot_to_quat, V3};
+use uvms_osc_core::spatial::{rot_to_quat, JointKind, V3};
 use uvms_osc_core::{DampingSpec, Data, Error, FrameSpec, Model, ModelSpec};
 
 const STATES_PER_MODEL: usize = 4;
@@ -115,6 +115,48 @@ fn kinetic_energy_is_conserved_without_damping_gravity_or_forces() {
         assert!(moved > 0.1, "{name}: the state hardly moved");
         assert!(changed > 1e-3, "{name}: zeta is constant");
         assert!(worst < 1e-9, "{name}: kinetic energy drifted by {worst:e} (relative) over 1 s");
+    }
+}
+
+#[test]
+fn aligned_joint_kernels_match_the_general_ones() {
+    // The Eelume's joint frames are parallel to their parents and its axes are z and y
+    // (eelume.md), so the kernels take the coordinate-plane path (JointKind::Aligned). The
+    // same model forced onto the general path (a full Rodrigues rotation, 3x3 products) must
+    // give the same poses, M, bias forces and Jacobians up to round-off.
+    let mut rng = Rng::new(12);
+    for model in [eelume_nominal(), eelume_perturbed()] {
+        let kinds: Vec<JointKind> = model.links.iter().skip(1).map(|l| l.joint).collect();
+        let want: Vec<JointKind> =
+            (1..=8).map(|k| JointKind::Aligned(if k % 2 == 1 { 2 } else { 1 })).collect();
+        assert_eq!(kinds, want, "the Eelume's joints are about z (odd) and y (even)");
+        let mut general = model.clone();
+        for l in &mut general.links {
+            l.joint = JointKind::General;
+        }
+        let ee = model.frame_index("end_effector").unwrap();
+        let (mut d, mut g) = (Data::new(&model), Data::new(&general));
+        for _ in 0..4 {
+            let (xi, zeta) = random_state(&mut rng, &model);
+            let M = mass_matrix(&model, &mut d, &xi);
+            let Mg = mass_matrix(&general, &mut g, &xi);
+            let scale = max_abs(&M);
+            assert!(max_abs(&(&M - &Mg)) <= 1e-14 * scale, "M: {:e}", max_abs(&(&M - &Mg)));
+            assert_eq!(M, M.transpose(), "M is exactly symmetric");
+            for i in 0..model.n_links() {
+                let (a, b) = (&d.X_I[i], &g.X_I[i]);
+                assert!((a.R - b.R).norm() < 1e-14 && (a.p - b.p).norm() < 1e-14, "X_I[{i}]");
+            }
+            let (mut n, mut ng) = (vec![0.0; model.nv], vec![0.0; model.nv]);
+            rnea(&model, &mut d, &zeta, None, Terms::ALL, &mut n);
+            rnea(&general, &mut g, &zeta, None, Terms::ALL, &mut ng);
+            let err = max_abs_diff(&n, &ng);
+            assert!(err <= 1e-13 * (1.0 + norm(&n)), "bias forces: {err:e}");
+            let (mut J, mut Jg) = (DMatrix::zeros(6, model.nv), DMatrix::zeros(6, model.nv));
+            frame_jacobian(&model, &d, ee, &mut J);
+            frame_jacobian(&general, &g, ee, &mut Jg);
+            assert!(max_abs(&(&J - &Jg)) <= 1e-14 * (1.0 + max_abs(&J)), "frame Jacobian");
+        }
     }
 }
 
