@@ -16,7 +16,8 @@ pub struct Data {
     pub a: Vec<V6>,
     /// `f[i]`: wrench transmitted to link i through its joint (RNEA), link axes.
     pub f: Vec<V6>,
-    /// `Ic[i]`: composite inertia of the subtree rooted at i (CRBA), link axes.
+    /// `Ic[i]`: composite inertia of the subtree rooted at i (CRBA), link axes; only its upper
+    /// triangle is kept up to date (the lower one is scratch).
     pub Ic: Vec<M6>,
     /// `M`: generalized inertia, nv x nv.
     pub M: DMatrix<f64>,

@@ -225,8 +225,15 @@ impl Xform {
     /// of the 270 of plain 3x3 products (the CRBA spends most of its time here).
     #[inline]
     pub fn inertia_to_parent(&self, I: &M6) -> M6 {
+        let (Q11, Q12, Q22) = self.rotated_blocks(I);
+        shifted(&Q11, &Q12, &Q22, &self.p)
+    }
+
+    /// The rotation stage of [`Xform::inertia_to_parent`], `Q_ab = R I_ab R^T`; `Q11`, `Q22`
+    /// on their upper triangles.
+    #[inline(always)]
+    fn rotated_blocks(&self, I: &M6) -> Blocks {
         let R = &self.R;
-        let p = &self.p;
         // T = R X for the three blocks (X11, X22 read on the upper triangle), then
         // Q = T R^T, (T R^T)_ij = T_i . R_j (rows).
         let mut T = [[[0.0; 3]; 3]; 3];
@@ -255,7 +262,7 @@ impl Xform {
                 Q12[i][j] = dotr(&T[1], i, j);
             }
         }
-        shifted(&Q11, &Q12, &Q22, p)
+        (Q11, Q12, Q22)
     }
 }
 
@@ -301,14 +308,14 @@ pub fn subspace_dot(kind: JointKind, axis: &V3, f: &V6) -> f64 {
     }
 }
 
-/// `I S` for `S = [0; axis]` (a column of the CRBA), as [`subspace_dot`] is `S^T f`.
+/// `I S` for `S = [0; axis]` (a column of the CRBA), as [`subspace_dot`] is `S^T f`. Only
+/// the upper triangle of the symmetric `I` is read.
 #[inline(always)]
 pub fn inertia_times_subspace(kind: JointKind, axis: &V3, I: &M6) -> V6 {
+    let u = |r: usize, c: usize| if r <= c { I[(r, c)] } else { I[(c, r)] };
     match kind {
-        JointKind::Aligned(k) => V6::from_fn(|r, _| I[(r, 3 + k)] * axis[k]),
-        JointKind::General => {
-            V6::from_fn(|r, _| I[(r, 3)] * axis[0] + I[(r, 4)] * axis[1] + I[(r, 5)] * axis[2])
-        }
+        JointKind::Aligned(k) => V6::from_fn(|r, _| u(r, 3 + k) * axis[k]),
+        JointKind::General => V6::from_fn(|r, _| u(r, 3) * axis[0] + u(r, 4) * axis[1] + u(r, 5) * axis[2]),
     }
 }
 
@@ -426,6 +433,27 @@ impl Xform {
     /// sums without its zero products, so the result is the same to the bit.
     #[inline]
     pub fn inertia_to_parent_aligned<const K: usize>(&self, I: &M6) -> M6 {
+        let (Q11, Q12, Q22) = self.rotated_blocks_aligned::<K>(I);
+        shifted(&Q11, &Q12, &Q22, &self.p)
+    }
+
+    /// `acc += X^* I X^-1` (the transform of [`Xform::inertia_to_parent_by`]) on the upper
+    /// triangle of `acc` only, its lower triangle left as it was: the composite-inertia
+    /// update of the CRBA, 21 additions instead of forming the full 6x6 and adding 36.
+    #[inline(always)]
+    pub fn add_inertia_to_parent_upper(&self, kind: JointKind, I: &M6, acc: &mut M6) {
+        let (Q11, Q12, Q22) = match kind {
+            JointKind::Aligned(0) => self.rotated_blocks_aligned::<0>(I),
+            JointKind::Aligned(1) => self.rotated_blocks_aligned::<1>(I),
+            JointKind::Aligned(2) => self.rotated_blocks_aligned::<2>(I),
+            _ => self.rotated_blocks(I),
+        };
+        shifted_upper(&Q11, &Q12, &Q22, &self.p, |r, c, v| acc[(r, c)] += v);
+    }
+
+    /// The rotation stage for [`JointKind::Aligned`]`(K)`.
+    #[inline(always)]
+    fn rotated_blocks_aligned<const K: usize>(&self, I: &M6) -> Blocks {
         let (c, s) = self.cos_sin::<K>();
         // The blocks, upper triangle of the symmetric ones read and mirrored.
         let blk = |r0: usize, c0: usize, sym: bool| {
@@ -463,19 +491,38 @@ impl Xform {
             }
             Q
         };
-        let Q11 = rotate(blk(0, 0, true), true);
-        let Q12 = rotate(blk(0, 3, false), false);
-        let Q22 = rotate(blk(3, 3, true), true);
-        shifted(&Q11, &Q12, &Q22, &self.p)
+        (rotate(blk(0, 0, true), true), rotate(blk(0, 3, false), false), rotate(blk(3, 3, true), true))
     }
 }
 
+/// The rotated blocks `(Q11, Q12, Q22)` of a spatial inertia (`Q11`, `Q22` symmetric and
+/// read on their upper triangles).
+type Blocks = ([[f64; 3]; 3], [[f64; 3]; 3], [[f64; 3]; 3]);
+
 /// The shift stage of [`Xform::inertia_to_parent`]: the inertia with rotated blocks `Q_ab`,
 /// re-expressed about a point at `-p`: `P11 = Q11`, `P12 = Q12 - Q11 S`,
-/// `P22 = Q22 + S P12 + (S Q12)^T` (`S = S(p)`, every product a cross product; `Q11`, `Q22`
-/// symmetric, read on the upper triangle), exactly symmetric.
+/// `P22 = Q22 + S P12 + (S Q12)^T` (`S = S(p)`, every product a cross product), as a full,
+/// exactly symmetric 6x6.
 #[inline(always)]
 fn shifted(Q11: &[[f64; 3]; 3], Q12: &[[f64; 3]; 3], Q22: &[[f64; 3]; 3], p: &V3) -> M6 {
+    let mut out = M6::zeros();
+    shifted_upper(Q11, Q12, Q22, p, |r, c, v| {
+        out[(r, c)] = v;
+        out[(c, r)] = v;
+    });
+    out
+}
+
+/// [`shifted`], handing each of the 21 entries `(r, c)`, `r <= c`, of the upper triangle to
+/// `put`.
+#[inline(always)]
+fn shifted_upper(
+    Q11: &[[f64; 3]; 3],
+    Q12: &[[f64; 3]; 3],
+    Q22: &[[f64; 3]; 3],
+    p: &V3,
+    mut put: impl FnMut(usize, usize, f64),
+) {
     // Row i of Q11 S is (row i of Q11) x p; column j of S X is p x (column j of X).
     let mut P12 = [[0.0; 3]; 3];
     for i in 0..3 {
@@ -489,21 +536,18 @@ fn shifted(Q11: &[[f64; 3]; 3], Q12: &[[f64; 3]; 3], Q22: &[[f64; 3]; 3], p: &V3
         let (a, b) = ((i + 1) % 3, (i + 2) % 3);
         p[a] * X[b][j] - p[b] * X[a][j]
     };
-    let mut out = M6::zeros();
     for j in 0..3 {
+        for i in 0..=j {
+            put(i, j, Q11[i][j]);
+        }
         for i in 0..3 {
-            out[(i, j)] = Q11[i.min(j)][i.max(j)];
-            out[(i, 3 + j)] = P12[i][j];
-            out[(3 + j, i)] = P12[i][j];
+            put(i, 3 + j, P12[i][j]);
         }
         for i in 0..=j {
             // (S P12)_ij + (S Q12)_ji
-            let v = Q22[i][j] + s_col(&P12, i, j) + s_col(Q12, j, i);
-            out[(3 + i, 3 + j)] = v;
-            out[(3 + j, 3 + i)] = v;
+            put(3 + i, 3 + j, Q22[i][j] + s_col(&P12, i, j) + s_col(Q12, j, i));
         }
     }
-    out
 }
 
 /// Rigid-body spatial inertia about the link origin, link axes:
@@ -607,6 +651,27 @@ mod tests {
                 assert_eq!(X.motion_to_child_by(kind, &V), X.motion_to_child(&V));
                 assert_eq!(subspace_dot(kind, &a, &V), a.dot(&ang(&V)));
                 assert_eq!(inertia_times_subspace(kind, &a, &I), I * join(&V3::zeros(), &a));
+            }
+        }
+    }
+
+    #[test]
+    fn composite_update_adds_the_transform_on_the_upper_triangle_only() {
+        let B = M6::from_fn(|i, j| ((i * 3 + j * 5) as f64 * 0.43).sin());
+        let I = B * B.transpose() + M6::identity();
+        let acc0 = M6::from_fn(|i, j| (i + 10 * j) as f64);
+        for (kind, R) in [
+            (JointKind::Aligned(1), aligned_rotation(1, 0.6, 0.8)),
+            (JointKind::General, rpy(0.3, -0.7, 1.1)),
+        ] {
+            let X = Xform::new(R, V3::new(0.2, -0.5, 0.9));
+            let mut acc = acc0;
+            X.add_inertia_to_parent_upper(kind, &I, &mut acc);
+            let full = acc0 + X.inertia_to_parent(&I);
+            for j in 0..6 {
+                for i in 0..6 {
+                    assert_eq!(acc[(i, j)], if i <= j { full[(i, j)] } else { acc0[(i, j)] }, "({i}, {j})");
+                }
             }
         }
     }

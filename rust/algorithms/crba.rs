@@ -17,10 +17,12 @@ pub fn crba(model: &Model, data: &mut Data) {
     for i in 0..nb {
         data.Ic[i] = model.links[i].inertia;
     }
+    // Only the upper triangles of the composite inertias are kept up to date (every read
+    // below goes through `upper`).
     for i in (1..nb).rev() {
         let p = model.links[i].parent;
-        let Ip = data.X_P[i].inertia_to_parent_by(model.links[i].joint, &data.Ic[i]);
-        data.Ic[p] += Ip;
+        let (head, tail) = data.Ic.split_at_mut(i);
+        data.X_P[i].add_inertia_to_parent_upper(model.links[i].joint, &tail[0], &mut head[p]);
     }
     // Column-major nv x nv; every index below is `r + nv c` with r, c < nv (the base block,
     // and `Model::dof(i) = 5 + i < nv` for i < nb), so the one check here covers them all.
@@ -31,7 +33,7 @@ pub fn crba(model: &Model, data: &mut Data) {
     for c in 0..6 {
         for r in 0..6 {
             // SAFETY: r, c < 6 <= nv.
-            unsafe { *M.get_unchecked_mut(at(r, c)) = Ic0[(r, c)] };
+            unsafe { *M.get_unchecked_mut(at(r, c)) = Ic0[(r.min(c), r.max(c))] };
         }
     }
     for i in 1..nb {
