@@ -19,8 +19,9 @@ pub fn factor_mass_matrix(data: &mut Data) -> Result<()> {
 ///
 /// The Cholesky-Crout (dot-product) form, Golub and Van Loan, Matrix Computations (4th ed.,
 /// 2013), sec. 4.2.5: `L[i, j] = (A[i, j] - sum_{k<j} L[i, k] L[j, k]) / L[j, j]`, with the
-/// diagonal the square root of the same expression for `i = j`. Rows are taken two at a
-/// time (`L[i, k]`, `L[i+1, k]` are adjacent in the column-major storage and share `L[j, k]`),
+/// diagonal the square root of the same expression for `i = j`. Rows are taken four (then
+/// two) at a time (`L[i, k]`, `L[i+1, k]`, ... are adjacent in the column-major storage and
+/// share `L[j, k]`),
 /// and every entry subtracts its products in the order `k = 0, 1, ..., j-1`.
 pub(crate) fn cholesky_in_place(A: &DMatrix<f64>, L: &mut DMatrix<f64>) -> Result<()> {
     let n = A.nrows();
@@ -32,6 +33,22 @@ pub(crate) fn cholesky_in_place(A: &DMatrix<f64>, L: &mut DMatrix<f64>) -> Resul
         // SAFETY (every access below): r, c < n, so r + n c < n * n = a.len() = l.len().
         unsafe {
             let mut i = j;
+            while i + 3 < n {
+                let mut s = [0.0; 4];
+                for (r, sr) in s.iter_mut().enumerate() {
+                    *sr = *a.get_unchecked(at(i + r, j));
+                }
+                for k in 0..j {
+                    let c = *l.get_unchecked(at(j, k));
+                    for (r, sr) in s.iter_mut().enumerate() {
+                        *sr -= *l.get_unchecked(at(i + r, k)) * c;
+                    }
+                }
+                for (r, sr) in s.iter().enumerate() {
+                    *l.get_unchecked_mut(at(i + r, j)) = *sr;
+                }
+                i += 4;
+            }
             while i + 1 < n {
                 let (mut s0, mut s1) = (*a.get_unchecked(at(i, j)), *a.get_unchecked(at(i + 1, j)));
                 for k in 0..j {
@@ -76,19 +93,47 @@ pub fn solve_mass_matrix(L: &DMatrix<f64>, x: &mut [f64]) {
     let l = L.as_slice();
     assert!(l.len() == n * n && x.len() >= n, "solve_mass_matrix: L must be n x n, x of length n");
     let at = |r: usize, c: usize| r + n * c;
+    forward_substitution(l, n, x, 0);
     // SAFETY (every access below): r, c, i, k < n.
     unsafe {
-        for i in 0..n {
-            let mut s = *x.get_unchecked(i);
-            for k in 0..i {
-                s -= *l.get_unchecked(at(i, k)) * *x.get_unchecked(k);
-            }
-            *x.get_unchecked_mut(i) = s / *l.get_unchecked(at(i, i));
-        }
         for i in (0..n).rev() {
             let mut s = *x.get_unchecked(i);
             for k in (i + 1)..n {
                 s -= *l.get_unchecked(at(k, i)) * *x.get_unchecked(k);
+            }
+            *x.get_unchecked_mut(i) = s / *l.get_unchecked(at(i, i));
+        }
+    }
+}
+
+/// `x[i] = (x[i] - sum_{k=j}^{i-1} L[i, k] x[k]) / L[i, i]` for `i = j, ..., n-1` in place
+/// (`L y = x` on rows `j..n`, the rows above taken as zero). Two rows at a time: `L[i, k]`
+/// and `L[i+1, k]` are adjacent in the column-major `l` and share `x[k]`; row `i+1` then
+/// adds its `k = i` term, so every row still sums in the order `k = j, j+1, ...`.
+#[inline]
+fn forward_substitution(l: &[f64], n: usize, x: &mut [f64], j: usize) {
+    assert!(l.len() == n * n && x.len() >= n && j <= n, "forward_substitution: shapes");
+    let at = |r: usize, c: usize| r + n * c;
+    // SAFETY (every access below): j <= k <= i + 1 < n, so every index is below n or n * n.
+    unsafe {
+        let mut i = j;
+        while i + 1 < n {
+            let (mut s0, mut s1) = (*x.get_unchecked(i), *x.get_unchecked(i + 1));
+            for k in j..i {
+                let xk = *x.get_unchecked(k);
+                s0 -= *l.get_unchecked(at(i, k)) * xk;
+                s1 -= *l.get_unchecked(at(i + 1, k)) * xk;
+            }
+            let x0 = s0 / *l.get_unchecked(at(i, i));
+            *x.get_unchecked_mut(i) = x0;
+            s1 -= *l.get_unchecked(at(i + 1, i)) * x0;
+            *x.get_unchecked_mut(i + 1) = s1 / *l.get_unchecked(at(i + 1, i + 1));
+            i += 2;
+        }
+        if i < n {
+            let mut s = *x.get_unchecked(i);
+            for k in j..i {
+                s -= *l.get_unchecked(at(i, k)) * *x.get_unchecked(k);
             }
             *x.get_unchecked_mut(i) = s / *l.get_unchecked(at(i, i));
         }
@@ -113,15 +158,11 @@ pub fn inverse_from_cholesky(L: &DMatrix<f64>, Linv: &mut DMatrix<f64>, out: &mu
     unsafe {
         // Column j of L^-1 by forward substitution on e_j:
         // Linv[i, j] = -(sum_{k=j}^{i-1} L[i, k] Linv[k, j]) / L[i, i] for i > j.
+        // (The running difference 0 - a - b - ... is -(a + b + ...) to the bit.)
         for j in 0..n {
-            *li.get_unchecked_mut(at(j, j)) = 1.0 / *l.get_unchecked(at(j, j));
-            for i in (j + 1)..n {
-                let mut s = 0.0;
-                for k in j..i {
-                    s += *l.get_unchecked(at(i, k)) * *li.get_unchecked(at(k, j));
-                }
-                *li.get_unchecked_mut(at(i, j)) = -s / *l.get_unchecked(at(i, i));
-            }
+            let col = &mut li[n * j..n * (j + 1)];
+            col[j] = 1.0;
+            forward_substitution(l, n, col, j);
         }
         // Minv[i, j] = sum_{k >= j} Linv[k, i] Linv[k, j] (i <= j; Linv lower, so k >= j),
         // two i at a time (they share Linv[k, j]).

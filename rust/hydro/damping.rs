@@ -105,13 +105,25 @@ impl Damping {
                 // The end nodes x = 0 and x = l carry half the weight.
                 let (c0, cl) = (0.5 * speed(0.0), 0.5 * speed(l));
                 let (mut s0, mut s1, mut s2) = (c0 + cl, cl * l, cl * l * l);
-                for k in 1..n {
-                    let x = k as f64 * h;
-                    let c = speed(x);
+                // Interior nodes two at a time: the two speeds are independent (one SIMD
+                // square root), the sums still take the nodes in order k = 1, 2, ...
+                let mut add = |c: f64, x: f64| {
                     let cx = c * x;
                     s0 += c;
                     s1 += cx;
                     s2 += cx * x;
+                };
+                let mut k = 1;
+                while k + 1 < n {
+                    let (xa, xb) = (k as f64 * h, (k + 1) as f64 * h);
+                    let (ca, cb) = (speed(xa), speed(xb));
+                    add(ca, xa);
+                    add(cb, xb);
+                    k += 2;
+                }
+                if k < n {
+                    let x = k as f64 * h;
+                    add(speed(x), x);
                 }
                 let (s0, s1, s2) = (s0 * h, s1 * h, s2 * h);
                 let (fy, fz, mq, mr) = (v * s0 + r * s1, w * s0 - q * s1, q * s2 - w * s1, v * s1 + r * s2);
