@@ -28,6 +28,7 @@ pub fn crba(model: &Model, data: &mut Data) {
     // and `Model::dof(i) = 5 + i < nv` for i < nb), so the one check here covers them all.
     let M = data.M.as_mut_slice();
     assert!(M.len() == nv * nv && nv == 5 + nb, "crba: M is not nv x nv");
+    assert!(data.X_P.len() == nb && data.Ic.len() == nb, "crba: Data of another model");
     let at = |r: usize, c: usize| r + nv * c;
     let Ic0 = &data.Ic[0];
     for c in 0..6 {
@@ -45,8 +46,11 @@ pub fn crba(model: &Model, data: &mut Data) {
         unsafe { *M.get_unchecked_mut(at(di, di)) = subspace_dot(kind, axis, &F) };
         let mut j = i;
         loop {
-            F = data.X_P[j].force_to_parent_by(model.links[j].joint, &F);
-            j = model.links[j].parent;
+            // SAFETY: j < nb = X_P.len() = links.len(): it starts at i < nb and moves to
+            // parents, which `Model::new` put before their children.
+            let (X, link) = unsafe { (data.X_P.get_unchecked(j), model.links.get_unchecked(j)) };
+            F = X.force_to_parent_by(link.joint, &F);
+            j = link.parent;
             if j == 0 {
                 for r in 0..6 {
                     unsafe {
@@ -57,7 +61,9 @@ pub fn crba(model: &Model, data: &mut Data) {
                 break;
             }
             let dj = Model::dof(j);
-            let m = subspace_dot(model.links[j].joint, &model.links[j].axis, &F);
+            // SAFETY: 0 < j < nb, as above.
+            let lj = unsafe { model.links.get_unchecked(j) };
+            let m = subspace_dot(lj.joint, &lj.axis, &F);
             unsafe {
                 *M.get_unchecked_mut(at(dj, di)) = m;
                 *M.get_unchecked_mut(at(di, dj)) = m;
