@@ -45,6 +45,13 @@ pub fn crf(V: &V6, h: &V6) -> V6 {
     join(&w.cross(&hf), &(v.cross(&hf) + w.cross(&hn)))
 }
 
+/// `crm(V) [0; u]` (a joint's velocity-product acceleration, `u = axis qd`): `[v x u; w x u]`,
+/// the nonzero half of [`crm`].
+#[inline(always)]
+pub fn crm_angular(V: &V6, u: &V3) -> V6 {
+    join(&lin(V).cross(u), &ang(V).cross(u))
+}
+
 /// Rotation about a unit axis by `angle` (Rodrigues): `R = I + s K + (1 - c) K^2` with
 /// `K = skew(axis)`, written as `c I + s K + (1 - c) a a^T` (`K^2 = a a^T - I` for a unit
 /// axis), which is 12 multiplications instead of a 3x3 product.
@@ -673,6 +680,16 @@ mod tests {
                     assert_eq!(acc[(i, j)], if i <= j { full[(i, j)] } else { acc0[(i, j)] }, "({i}, {j})");
                 }
             }
+        }
+    }
+
+    #[test]
+    fn crm_angular_is_the_full_product_to_the_bit() {
+        for t in 0..5 {
+            let a = V6::from_fn(|i, _| ((i + 2 * t) as f64 * 1.3).cos());
+            let b = V6::from_fn(|i, _| ((3 * i + t) as f64 * 0.71).sin() * 3.0);
+            let u = ang(&a);
+            assert_eq!(crm_angular(&b, &u), crm(&b, &join(&V3::zeros(), &u)));
         }
     }
 

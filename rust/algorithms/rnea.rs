@@ -17,7 +17,7 @@ use crate::data::Data;
 use crate::hydro::current::{inertial_wrench, link_current, Flow};
 use crate::hydro::restoring::external_wrench;
 use crate::model::Model;
-use crate::spatial::{crf, crm, V6};
+use crate::spatial::{crf, crm_angular, V6};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Terms {
@@ -75,12 +75,11 @@ pub fn rnea_in(
             let qd = zeta[Model::dof(i)];
             let qdd = zeta_dot.map(|zd| zd[Model::dof(i)]).unwrap_or(0.0);
             let mut a = data.X_P[i].motion_to_child_by(link.joint, &data.a[link.parent]);
-            if terms.coriolis || zeta_dot.is_some() {
-                let S = V6::new(0.0, 0.0, 0.0, link.axis[0], link.axis[1], link.axis[2]);
-                if terms.coriolis {
-                    a += crm(&V, &(S * qd));
-                }
-                a += S * qdd;
+            if terms.coriolis {
+                a += crm_angular(&V, &(link.axis * qd));
+            }
+            if zeta_dot.is_some() {
+                a += V6::new(0.0, 0.0, 0.0, link.axis[0], link.axis[1], link.axis[2]) * qdd;
             }
             a
         };
