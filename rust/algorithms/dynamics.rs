@@ -169,7 +169,7 @@ pub fn inverse_from_cholesky(L: &DMatrix<f64>, Linv: &mut DMatrix<f64>, out: &mu
         let o = out.as_mut_slice();
         for j in 0..n {
             let mut i = 0;
-            while i + 1 <= j {
+            while i < j {
                 let (mut v0, mut v1) = (0.0, 0.0);
                 for k in j..n {
                     let c = *li.get_unchecked(at(k, j));
