@@ -310,8 +310,10 @@ impl JointKind {
 #[inline(always)]
 pub fn subspace_dot(kind: JointKind, axis: &V3, f: &V6) -> f64 {
     match kind {
-        JointKind::Aligned(k) => axis[k] * f[3 + k],
-        JointKind::General => axis[0] * f[3] + axis[1] * f[4] + axis[2] * f[5],
+        JointKind::Aligned(0) => axis[0] * f[3],
+        JointKind::Aligned(1) => axis[1] * f[4],
+        JointKind::Aligned(2) => axis[2] * f[5],
+        _ => axis[0] * f[3] + axis[1] * f[4] + axis[2] * f[5],
     }
 }
 
@@ -321,8 +323,10 @@ pub fn subspace_dot(kind: JointKind, axis: &V3, f: &V6) -> f64 {
 pub fn inertia_times_subspace(kind: JointKind, axis: &V3, I: &M6) -> V6 {
     let u = |r: usize, c: usize| if r <= c { I[(r, c)] } else { I[(c, r)] };
     match kind {
-        JointKind::Aligned(k) => V6::from_fn(|r, _| u(r, 3 + k) * axis[k]),
-        JointKind::General => V6::from_fn(|r, _| u(r, 3) * axis[0] + u(r, 4) * axis[1] + u(r, 5) * axis[2]),
+        JointKind::Aligned(0) => V6::from_fn(|r, _| u(r, 3) * axis[0]),
+        JointKind::Aligned(1) => V6::from_fn(|r, _| u(r, 4) * axis[1]),
+        JointKind::Aligned(2) => V6::from_fn(|r, _| u(r, 5) * axis[2]),
+        _ => V6::from_fn(|r, _| u(r, 3) * axis[0] + u(r, 4) * axis[1] + u(r, 5) * axis[2]),
     }
 }
 

@@ -16,23 +16,10 @@ pub fn forward_kinematics(model: &Model, data: &mut Data, xi: &[f64]) {
         // Link frame = joint frame rotated by theta about the axis (api.md).
         let Xp = &data.X_I[link.parent];
         let (X, XI) = match link.joint {
-            JointKind::Aligned(k) => {
-                // R_PJ = I, axis = +-e_k: the rotation in the plane (a, b) by +-theta, built
-                // exactly, and R_I = R_I,parent R with columns a, b mixed (12 multiplications
-                // instead of 27 for the product and 12 for the Rodrigues formula).
-                let (s, c) = theta.sin_cos();
-                let s = s * link.axis[k];
-                let (a, b) = plane(k);
-                let X = Xform::new(aligned_rotation(k, c, s), link.X_PJ.p);
-                let mut R = Xp.R;
-                for r in 0..3 {
-                    let (xa, xb) = (Xp.R[(r, a)], Xp.R[(r, b)]);
-                    R[(r, a)] = xa * c + xb * s;
-                    R[(r, b)] = xb * c - xa * s;
-                }
-                (X, Xform::new(R, Xp.p + Xp.R * X.p))
-            }
-            JointKind::General => {
+            JointKind::Aligned(0) => aligned_link::<0>(Xp, &link.X_PJ.p, link.axis[0], theta),
+            JointKind::Aligned(1) => aligned_link::<1>(Xp, &link.X_PJ.p, link.axis[1], theta),
+            JointKind::Aligned(2) => aligned_link::<2>(Xp, &link.X_PJ.p, link.axis[2], theta),
+            _ => {
                 let X = Xform::new(link.X_PJ.R * axis_angle(&link.axis, theta), link.X_PJ.p);
                 (X, Xp.compose(&X))
             }
@@ -40,6 +27,25 @@ pub fn forward_kinematics(model: &Model, data: &mut Data, xi: &[f64]) {
         data.X_P[i] = X;
         data.X_I[i] = XI;
     }
+}
+
+/// `(X_P, X_I)` of a link whose joint is [`JointKind::Aligned`]`(K)` (`R_PJ = I`, axis
+/// `sign e_K`, placement `p`), under the parent pose `Xp`: the rotation in the plane (a, b)
+/// by `sign theta`, built exactly, and `R_I = R_I,parent R` with only the columns a, b mixed
+/// (12 multiplications instead of 27 for the product and 12 for the Rodrigues formula).
+#[inline(always)]
+fn aligned_link<const K: usize>(Xp: &Xform, p: &V3, sign: f64, theta: f64) -> (Xform, Xform) {
+    let (s, c) = theta.sin_cos();
+    let s = s * sign;
+    let (a, b) = plane(K);
+    let X = Xform::new(aligned_rotation(K, c, s), *p);
+    let mut R = Xp.R;
+    for r in 0..3 {
+        let (xa, xb) = (Xp.R[(r, a)], Xp.R[(r, b)]);
+        R[(r, a)] = xa * c + xb * s;
+        R[(r, b)] = xb * c - xa * s;
+    }
+    (X, Xform::new(R, Xp.p + Xp.R * X.p))
 }
 
 /// Fills `V` (needs `X_P`): `V_i = X_i V_parent + S_i theta_dot_i`, `S_i = [0; axis]`.
