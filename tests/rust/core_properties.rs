@@ -124,12 +124,25 @@ fn aligned_joint_kernels_match_the_general_ones() {
     // (eelume.md), so the kernels take the coordinate-plane path (JointKind::Aligned). The
     // same model forced onto the general path (a full Rodrigues rotation, 3x3 products) must
     // give the same poses, M, bias forces and Jacobians up to round-off.
+    // A variant turns joint 3 about -z, joint 4 about +x and joint 5 about -x, so that every
+    // plane and both signs are covered, and tilts joint 6's frame (general again).
+    let mut spec = eelume_nominal_spec();
+    for (k, axis) in [(3, [0.0, 0.0, -1.0]), (4, [1.0, 0.0, 0.0]), (5, [-1.0, 0.0, 0.0])] {
+        spec.links[k].joint.as_mut().unwrap().axis = axis;
+    }
+    spec.links[6].joint.as_mut().unwrap().rpy = [0.1, 0.0, 0.0];
+    let variant = Model::new(spec).unwrap();
+    let eelume: Vec<JointKind> =
+        (1..=8).map(|k| JointKind::Aligned(if k % 2 == 1 { 2 } else { 1 })).collect();
+    let mut other = eelume.clone();
+    other[2] = JointKind::Aligned(2);
+    other[3] = JointKind::Aligned(0);
+    other[4] = JointKind::Aligned(0);
+    other[5] = JointKind::General;
     let mut rng = Rng::new(12);
-    for model in [eelume_nominal(), eelume_perturbed()] {
+    for (model, want) in [(eelume_nominal(), &eelume), (eelume_perturbed(), &eelume), (variant, &other)] {
         let kinds: Vec<JointKind> = model.links.iter().skip(1).map(|l| l.joint).collect();
-        let want: Vec<JointKind> =
-            (1..=8).map(|k| JointKind::Aligned(if k % 2 == 1 { 2 } else { 1 })).collect();
-        assert_eq!(kinds, want, "the Eelume's joints are about z (odd) and y (even)");
+        assert_eq!(&kinds, want, "joint kinds (the Eelume's: z for odd joints, y for even)");
         let mut general = model.clone();
         for l in &mut general.links {
             l.joint = JointKind::General;
