@@ -37,8 +37,10 @@ pub fn frame_jacobian(model: &Model, data: &Data, f: usize, J: &mut DMatrix<f64>
         let X = &data.X_I[i];
         // R axis; for an aligned joint (axis = +-e_k) the one nonzero product per entry.
         let a = match link.joint {
-            JointKind::Aligned(k) => X.R.column(k) * link.axis[k],
-            JointKind::General => X.R * link.axis,
+            JointKind::Aligned(0) => X.R.column(0) * link.axis[0],
+            JointKind::Aligned(1) => X.R.column(1) * link.axis[1],
+            JointKind::Aligned(2) => X.R.column(2) * link.axis[2],
+            _ => X.R * link.axis,
         };
         let m = a.cross(&(p_f - X.p));
         let d = Model::dof(i);
