@@ -165,10 +165,24 @@ pub fn inverse_from_cholesky(L: &DMatrix<f64>, Linv: &mut DMatrix<f64>, out: &mu
             forward_substitution(l, n, col, j);
         }
         // Minv[i, j] = sum_{k >= j} Linv[k, i] Linv[k, j] (i <= j; Linv lower, so k >= j),
-        // two i at a time (they share Linv[k, j]).
+        // four (then two) i at a time (they share Linv[k, j]).
         let o = out.as_mut_slice();
         for j in 0..n {
             let mut i = 0;
+            while i + 3 <= j {
+                let mut v = [0.0; 4];
+                for k in j..n {
+                    let c = *li.get_unchecked(at(k, j));
+                    for (t, vt) in v.iter_mut().enumerate() {
+                        *vt += *li.get_unchecked(at(k, i + t)) * c;
+                    }
+                }
+                for (t, &vt) in v.iter().enumerate() {
+                    *o.get_unchecked_mut(at(i + t, j)) = vt;
+                    *o.get_unchecked_mut(at(j, i + t)) = vt;
+                }
+                i += 4;
+            }
             while i < j {
                 let (mut v0, mut v1) = (0.0, 0.0);
                 for k in j..n {
