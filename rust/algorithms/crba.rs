@@ -9,7 +9,7 @@
 //! `F = Ic_i S_i` carried to the root wrench by wrench (`M[j, i] = S_j^T F` on the way).
 use crate::data::Data;
 use crate::model::Model;
-use crate::spatial::V6;
+use crate::spatial::{inertia_times_subspace, subspace_dot};
 
 pub fn crba(model: &Model, data: &mut Data) {
     let nb = model.n_links();
@@ -17,35 +17,40 @@ pub fn crba(model: &Model, data: &mut Data) {
     for i in 0..nb {
         data.Ic[i] = model.links[i].inertia;
     }
+    // Only the upper triangles of the composite inertias are kept up to date (every read
+    // below goes through `upper`).
     for i in (1..nb).rev() {
         let p = model.links[i].parent;
-        let Ip = data.X_P[i].inertia_to_parent(&data.Ic[i]);
-        data.Ic[p] += Ip;
+        let (head, tail) = data.Ic.split_at_mut(i);
+        data.X_P[i].add_inertia_to_parent_upper(model.links[i].joint, &tail[0], &mut head[p]);
     }
     // Column-major nv x nv; every index below is `r + nv c` with r, c < nv (the base block,
     // and `Model::dof(i) = 5 + i < nv` for i < nb), so the one check here covers them all.
     let M = data.M.as_mut_slice();
     assert!(M.len() == nv * nv && nv == 5 + nb, "crba: M is not nv x nv");
+    assert!(data.X_P.len() == nb && data.Ic.len() == nb, "crba: Data of another model");
     let at = |r: usize, c: usize| r + nv * c;
     let Ic0 = &data.Ic[0];
     for c in 0..6 {
         for r in 0..6 {
             // SAFETY: r, c < 6 <= nv.
-            unsafe { *M.get_unchecked_mut(at(r, c)) = Ic0[(r, c)] };
+            unsafe { *M.get_unchecked_mut(at(r, c)) = Ic0[(r.min(c), r.max(c))] };
         }
     }
     for i in 1..nb {
-        let axis = &model.links[i].axis;
+        let (axis, kind) = (&model.links[i].axis, model.links[i].joint);
         let di = Model::dof(i);
         // F = Ic_i S_i, S_i = [0; axis].
-        let Ic = &data.Ic[i];
-        let mut F = V6::from_fn(|r, _| Ic[(r, 3)] * axis[0] + Ic[(r, 4)] * axis[1] + Ic[(r, 5)] * axis[2]);
+        let mut F = inertia_times_subspace(kind, axis, &data.Ic[i]);
         // SAFETY (all writes below): di, dj = 5 + link index < nv, r < 6.
-        unsafe { *M.get_unchecked_mut(at(di, di)) = axis[0] * F[3] + axis[1] * F[4] + axis[2] * F[5] };
+        unsafe { *M.get_unchecked_mut(at(di, di)) = subspace_dot(kind, axis, &F) };
         let mut j = i;
         loop {
-            F = data.X_P[j].force_to_parent(&F);
-            j = model.links[j].parent;
+            // SAFETY: j < nb = X_P.len() = links.len(): it starts at i < nb and moves to
+            // parents, which `Model::new` put before their children.
+            let (X, link) = unsafe { (data.X_P.get_unchecked(j), model.links.get_unchecked(j)) };
+            F = X.force_to_parent_by(link.joint, &F);
+            j = link.parent;
             if j == 0 {
                 for r in 0..6 {
                     unsafe {
@@ -55,9 +60,10 @@ pub fn crba(model: &Model, data: &mut Data) {
                 }
                 break;
             }
-            let aj = &model.links[j].axis;
             let dj = Model::dof(j);
-            let m = aj[0] * F[3] + aj[1] * F[4] + aj[2] * F[5];
+            // SAFETY: 0 < j < nb, as above.
+            let lj = unsafe { model.links.get_unchecked(j) };
+            let m = subspace_dot(lj.joint, &lj.axis, &F);
             unsafe {
                 *M.get_unchecked_mut(at(dj, di)) = m;
                 *M.get_unchecked_mut(at(di, dj)) = m;

@@ -17,7 +17,7 @@ use crate::data::Data;
 use crate::hydro::current::{inertial_wrench, link_current, Flow};
 use crate::hydro::restoring::external_wrench;
 use crate::model::Model;
-use crate::spatial::{crf, crm, V6};
+use crate::spatial::{crf, crm_angular, V6};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Terms {
@@ -74,13 +74,12 @@ pub fn rnea_in(
         } else {
             let qd = zeta[Model::dof(i)];
             let qdd = zeta_dot.map(|zd| zd[Model::dof(i)]).unwrap_or(0.0);
-            let mut a = data.X_P[i].motion_to_child(&data.a[link.parent]);
-            if terms.coriolis || zeta_dot.is_some() {
-                let S = V6::new(0.0, 0.0, 0.0, link.axis[0], link.axis[1], link.axis[2]);
-                if terms.coriolis {
-                    a += crm(&V, &(S * qd));
-                }
-                a += S * qdd;
+            let mut a = data.X_P[i].motion_to_child_by(link.joint, &data.a[link.parent]);
+            if terms.coriolis {
+                a += crm_angular(&V, &(link.axis * qd));
+            }
+            if zeta_dot.is_some() {
+                a += V6::new(0.0, 0.0, 0.0, link.axis[0], link.axis[1], link.axis[2]) * qdd;
             }
             a
         };
@@ -121,7 +120,7 @@ pub fn rnea_in(
         let link = &model.links[i];
         let f = data.f[i];
         out[Model::dof(i)] = link.axis[0] * f[3] + link.axis[1] * f[4] + link.axis[2] * f[5];
-        let fp = data.X_P[i].force_to_parent(&f);
+        let fp = data.X_P[i].force_to_parent_by(link.joint, &f);
         data.f[link.parent] += fp;
     }
     out[..6].copy_from_slice(data.f[0].as_slice());
