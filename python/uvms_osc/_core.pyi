@@ -19,6 +19,8 @@ __all__ = [
     "ControlFactors",
     "Simulator",
     "LoopEvaluator",
+    "GSTAKernel",
+    "PDKernel",
     "ThrusterAllocator",
     "run_batch",
     "DEFAULT_RANK_THRESHOLD",
@@ -261,3 +263,47 @@ class LoopEvaluator:
     def store(self, offset: int, length: int, values: ArrayLike) -> bool:
         """Copy ``values`` (``length`` floats) into ``row[offset:offset + length]``; True if
         they are all finite."""
+
+# --- GSTAKernel, PDKernel (rust/py/law_kernels.rs): the stacked built-in laws of simulate ---
+@final
+class PDKernel:
+    """The stacked built-in PD laws of one ``uvms_osc.simulate`` run (eq. 23), on the row:
+    ``offsets`` are the starts of its ``(error, error_rate, feedforward, acceleration)``
+    blocks, ``kp``, ``kd`` one gain per coordinate."""
+
+    def __new__(
+        cls,
+        row: NDArray[np.float64],
+        offsets: tuple[int, int, int, int],
+        kp: Sequence[float],
+        kd: Sequence[float],
+    ) -> Self: ...
+    def command(self) -> None:
+        """``a = x_ddot_d - kd e_dot - kp e`` into the row (the native Simulator's PD)."""
+
+@final
+class GSTAKernel:
+    """The stacked built-in GSTA laws of one ``uvms_osc.simulate`` run (eqs. 24-28), with
+    their state in Python arrays: ``offsets`` are the starts in ``row`` of the ``(error,
+    error_rate, feedforward, acceleration, sigma, v)`` blocks, ``v_dot`` the stack's array;
+    gains and ``eps`` one value per coordinate; per law its task index and dimension."""
+
+    def __new__(
+        cls,
+        row: NDArray[np.float64],
+        offsets: tuple[int, int, int, int, int, int],
+        v_dot: NDArray[np.float64],
+        A: Sequence[float],
+        B: Sequence[float],
+        L: Sequence[float],
+        Omega: Sequence[float],
+        eps: Sequence[float],
+        tasks: Sequence[int],
+        dims: Sequence[int],
+    ) -> Self: ...
+    def command(self) -> None:
+        """``sigma``, ``a`` into the row and ``v_dot`` into its array (the native
+        Simulator's GSTA command)."""
+    def advance(self, dt: float, factors: ControlFactors, held: bool) -> None:
+        """``v += dt U_k diag(w) U_k^T v_dot`` per law, with the bases, weights and ranks of
+        the Rust controller's ``factors``; ``held``: zero weights (the anti-windup hold)."""

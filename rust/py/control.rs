@@ -260,6 +260,15 @@ pub struct PyControlFactors {
     tau_i: DMatrix<f64>,
 }
 
+impl PyControlFactors {
+    /// Task `i`'s eigenvectors `U_i` (the first `rank` columns are its controllable basis),
+    /// their transition weights and its rank `m_i`, for `GSTAKernel.advance`.
+    pub(crate) fn task_basis(&self, i: usize) -> Option<(&DMatrix<f64>, &[f64], usize)> {
+        let (U, w, &m) = (self.U.get(i)?, self.weights.get(i)?, self.rank.get(i)?);
+        (m <= U.ncols() && m <= w.len()).then_some((U, w.as_slice(), m))
+    }
+}
+
 #[pymethods]
 impl PyControlFactors {
     /// `tau_i` (eq. 17), one (nv,) array per task.

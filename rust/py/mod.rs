@@ -6,6 +6,7 @@ mod actuators;
 mod control;
 pub(crate) mod convert;
 mod current;
+mod law_kernels;
 mod loop_eval;
 mod model;
 mod native;
@@ -28,6 +29,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<actuators::PyAllocator>()?;
     m.add_class::<sim::PySimulator>()?;
     m.add_class::<loop_eval::PyLoopEvaluator>()?;
+    m.add_class::<law_kernels::PyGSTAKernel>()?;
+    m.add_class::<law_kernels::PyPDKernel>()?;
     m.add_function(pyo3::wrap_pyfunction!(sim::run_batch, m)?)?;
     m.add("DEFAULT_RANK_THRESHOLD", crate::control::DEFAULT_RANK_THRESHOLD)?;
     m.add("DEFAULT_TRANSITION_WIDTH", crate::control::DEFAULT_TRANSITION_WIDTH)?;
