@@ -434,16 +434,17 @@ def simulate(
             [laws[i] for i in g],
             [dims[i] for i in g],
             g,
-            *(row[lay.block(name, g)] for name in ("error", "error_rate", "feedforward", "acceleration")),
-            row[lay.state_block("sigma", g)],
-            row[lay.state_block("v", g)],
+            row,
+            [lay.block(name, g).start for name in ("error", "error_rate", "feedforward", "acceleration")]
+            + [lay.state_block(name, g).start for name in ("sigma", "v")],
         )
     if lay.pd:
         p = lay.pd
         pd = _PDStack(
             [laws[i] for i in p],
             [dims[i] for i in p],
-            *(row[lay.block(name, p)] for name in ("error", "error_rate", "feedforward", "acceleration")),
+            row,
+            [lay.block(name, p).start for name in ("error", "error_rate", "feedforward", "acceleration")],
         )
     user_laws = [(i, laws[i]) for i in lay.other]  # called through their methods, per task
     e_v, ed_v, ff_v, acc_v = (views[name] for name in ("error", "error_rate", "feedforward", "acceleration"))
@@ -451,6 +452,12 @@ def simulate(
     # The Rust controller copies its arguments, so it can take views of the row; any other
     # controller gets fresh arrays every step.
     shared = isinstance(controller, _core.TaskPriorityController)
+    # The stacked laws' arithmetic runs natively; the GSTA advance reads the bases, weights
+    # and ranks from the Rust controller's factors, any other controller's output in Python.
+    gsta_command = None if gsta is None else gsta.command
+    pd_command = None if pd is None else pd.command
+    gsta_native_advance = gsta.advance_native if gsta is not None and shared else None
+    need_bases = bool(user_laws) or (gsta is not None and gsta_native_advance is None)
     rank_v = views["rank"]
     recorded = row[: lay.recorded]
     if ev is not None:
@@ -489,10 +496,10 @@ def simulate(
             ff_v[i][:] = task.reference_acceleration(ref)
             ref_v[i][:] = task.reference_value(ref)
             val_v[i][:] = task.value(model, xi)
-        if gsta is not None:
-            gsta.command()
-        if pd is not None:
-            pd.command()
+        if gsta_command is not None:
+            gsta_command()
+        if pd_command is not None:
+            pd_command()
         for i, law in user_laws:
             acc_v[i][:] = law.command(t, e_v[i].copy(), ed_v[i].copy(), ff_v[i].copy())
             if sig_v[i] is not None:
@@ -504,13 +511,16 @@ def simulate(
         finite = store(c_tau, nv, tau)
         rank_v[:] = out.ranks
         ROWS[k] = recorded  # the state, tau and every task's numbers at the start of the step
-        weights = out.transition_weights if smooth else None
         held = False
         if lag is not None and finite:
             alloc = allocator.allocate(xi, tau)
             held = saturated_allocation(alloc, tau)
-        bases = out.controllable_bases
-        if gsta is not None:
+        if need_bases:
+            bases = out.controllable_bases
+            weights = out.transition_weights if smooth else None
+        if gsta_native_advance is not None:
+            gsta_native_advance(dt, out._factors, held)
+        elif gsta is not None:
             gsta.advance(dt, bases, weights, out.ranks if held else None)
         for i, law in user_laws:
             if held:  # anti-windup: the actuators could not deliver tau, hold the integrators
@@ -547,7 +557,7 @@ def simulate(
         if progress is not None:
             progress(k + 1, K)
     if gsta is not None and k_done:
-        gsta.finish()
+        gsta.finish(out.controllable_bases if gsta_native_advance is not None else None)
 
     actuator_arrays = {}
     if lag is not None:

@@ -6,15 +6,20 @@ What is proved here:
 - the exact-class rule picks the path: built-in tasks, references and laws are not called
   through their Python methods; a subclass that overrides one (and does not opt in with its
   own ``native_spec``) is, every step, and its override shows in the results;
-- the stacked built-in laws are the laws: a run with them equals, bit for bit, a run with
-  pass-through subclasses that ``simulate`` calls law by law (hard and smooth transition,
-  and the anti-windup hold of a saturated allocation), and leaves every law object in the
+- the stacked built-in laws run the native ``Simulator``'s law loops (``_core.GSTAKernel``,
+  ``PDKernel``) on the Python-owned row: a whole run with built-in tasks, references and
+  laws equals the native ``Simulator``'s bit for bit (hard and smooth transition, and the
+  anti-windup hold of a saturated allocation);
+- the stacked laws are the laws: a run with them equals a run with pass-through subclasses
+  that ``simulate`` calls law by law (NumPy's ``tanh`` and ``dot``) to rounding, bit for bit
+  for PD (whose arithmetic leaves no rounding freedom), and leaves every law object in the
   same state;
 - a mixed stack (one user-defined task, reference or law among built-ins) gives the result
   of the all-Python path to rounding, with ``progress``, ``diagnostics``, ``current`` and the
   smooth rank transition;
 - the evaluator writes the native ``Simulator``'s numbers: at the first step, where both
-  loops have the same state, its records equal the Simulator's bit for bit.
+  loops have the same state, its records equal the Simulator's bit for bit;
+- a controller other than the Rust one has its output read as arrays (the NumPy advance).
 """
 
 from __future__ import annotations
@@ -241,8 +246,40 @@ def law_pairs():
     return make(GSTA, PD), make(PyGSTA, PyPD)
 
 
+def native_run(plant, ctrl, laws, refs, xi0, zeta0, t_final, dt, **kw):
+    sim = _core.Simulator(plant, ctrl, laws, refs, xi0, zeta0, t_final, dt, **kw)
+    sim.run()
+    return sim.result()
+
+
+def assert_same_projector(F, G, tol):
+    """Two orthonormal bases span the same space (bases are defined up to sign/rotation)."""
+    assert F.shape == G.shape
+    assert_close(F @ F.T, G @ G.T, tol, what="frozen directions")
+
+
 @pytest.mark.parametrize("transition", ["hard", "smooth"])
-def test_stacked_laws_equal_the_laws_bit_for_bit(setup, transition):
+def test_stacked_laws_equal_the_native_simulator_bit_for_bit(setup, transition):
+    """The stacked laws run the native Simulator's law loops (GSTAKernel, PDKernel) on the
+    Python-owned row: with the evaluator, the Rust controller and plant, the whole run equals
+    the native loop's bit for bit, every step (not only the first)."""
+    est, plant, sc, _ = setup
+    ctrl = _core.TaskPriorityController(
+        est, sc.tasks, sc.rank_threshold, rank_transition=transition, transition_width=[1.0, 1.5, 25.0]
+    )
+    stacked, _ = law_pairs()
+    args = (sc.references, sc.xi0, sc.zeta0, T_FINAL, sc.dt)
+    a = simulate(plant, ctrl, stacked, *args)
+    b = native_run(plant, ctrl, law_pairs()[0], *args)
+    assert_same(a, b)
+    assert np.linalg.norm(stacked[0].v) > 0.0
+
+
+@pytest.mark.parametrize("transition", ["hard", "smooth"])
+def test_stacked_laws_equal_the_laws_to_rounding(setup, transition):
+    """Against the laws called one by one (their NumPy command and advance): the same run to
+    rounding (NumPy's tanh and dot need not round as the native loops do), and every law
+    object left in the same state, each owning its arrays."""
     est, plant, sc, _ = setup
     ctrl = _core.TaskPriorityController(
         est, sc.tasks, sc.rank_threshold, rank_transition=transition, transition_width=[1.0, 1.5, 25.0]
@@ -250,13 +287,50 @@ def test_stacked_laws_equal_the_laws_bit_for_bit(setup, transition):
     stacked, each = law_pairs()
     a = simulate(plant, ctrl, stacked, sc.references, sc.xi0, sc.zeta0, T_FINAL, sc.dt)
     b = simulate(plant, ctrl, each, sc.references, sc.xi0, sc.zeta0, T_FINAL, sc.dt)
-    assert_same(a, b)
+    assert_same(a, b, TOL)
+    np.testing.assert_array_equal(a.tasks[0].rank, b.tasks[0].rank)
     for x, y in zip(stacked[:2], each[:2]):
         for name in ("v", "sigma", "v_dot"):
-            np.testing.assert_array_equal(getattr(x, name), getattr(y, name), err_msg=name)
+            assert_close(getattr(x, name), getattr(y, name), TOL, what=name)
             assert getattr(x, name).base is None  # each law owns its arrays
-        np.testing.assert_array_equal(x.frozen_directions, y.frozen_directions)
-    assert np.linalg.norm(stacked[0].v) > 0.0
+        assert_same_projector(x.frozen_directions, y.frozen_directions, TOL)
+        assert_same_projector(x._frozen, y._frozen, TOL)  # the last controllable basis
+
+
+def test_stacked_pd_equals_the_law_bit_for_bit(setup):
+    """The PD kernel is PD.command's arithmetic exactly (no rounding freedom): a run with the
+    built-in PD stacked equals, bit for bit, one with the law called through its method."""
+    _, plant, sc, ctrl = setup
+    a = run(setup, laws=[PyGSTA(), PyGSTA(), PD(0.2, np.linspace(5.0, 10.0, 8))])
+    b = run(setup, laws=[PyGSTA(), PyGSTA(), PyPD(0.2, np.linspace(5.0, 10.0, 8))])
+    assert_same(a, b)
+
+
+def test_kernels_reject_bad_arguments(setup):
+    row, v_dot = np.zeros(40), np.zeros(6)
+    with pytest.raises(ValueError, match="kd: has 5 entries"):
+        _core.PDKernel(row, (0, 6, 12, 18), [1.0] * 6, [1.0] * 5)
+    with pytest.raises(ValueError, match="acceleration block"):
+        _core.PDKernel(row, (0, 6, 12, 38), [1.0] * 6, [1.0] * 6)
+    ones = [1.0] * 6
+    with pytest.raises(ValueError, match="v_dot: has 6 entries"):
+        _core.GSTAKernel(row, (0, 6, 12, 18, 24, 30), v_dot, *[[1.0] * 8] * 5, [0], [8])
+    with pytest.raises(ValueError, match="eps: must be positive"):
+        _core.GSTAKernel(row, (0, 6, 12, 18, 24, 30), v_dot, *[ones] * 4, [0.0] * 6, [0], [6])
+    with pytest.raises(ValueError, match="v block"):
+        _core.GSTAKernel(row, (0, 6, 12, 18, 24, 36), v_dot, *[ones] * 5, [0], [6])
+    ro = np.zeros(40)
+    ro.flags.writeable = False
+    with pytest.raises(TypeError, match="row"):
+        _core.PDKernel(ro, (0, 6, 12, 18), ones, ones)
+    # advance: only a ControlFactors, whose task has the law's dimension
+    est, _, sc, ctrl = setup
+    k = _core.GSTAKernel(row, (0, 6, 12, 18, 24, 30), v_dot, *[ones] * 5, [2], [6])
+    factors = ctrl.compute(sc.xi0, sc.zeta0, [np.zeros(6), np.zeros(6), np.zeros(8)])._factors
+    with pytest.raises(ValueError, match="task 2"):
+        k.advance(0.01, factors, False)
+    with pytest.raises(TypeError):
+        k.advance(0.01, object(), False)
 
 
 def test_gsta_state_is_kept_per_law(setup):
@@ -386,11 +460,16 @@ def test_a_user_controller_gets_arrays_it_may_keep(setup):
     for k, acc in enumerate(keeping.seen):
         for i, a in enumerate(acc):
             np.testing.assert_array_equal(a, res.tasks[i].acceleration[k])
+    # its output is read as arrays (the GSTA stack's NumPy advance, not the native one that
+    # reads the Rust controller's factors): the same run to rounding
+    assert_same(res, simulate(plant, ctrl, sc.laws("gsta"), sc.references, sc.xi0, sc.zeta0, 0.1, sc.dt), TOL)
 
 
 def test_stacked_laws_hold_like_the_laws_under_saturation():
     """With real actuators the anti-windup advances with zero weights on saturated steps;
-    the stacked GSTA holds on exactly the steps, and to exactly the values, of the laws."""
+    the stacked GSTA holds on exactly the steps of the native Simulator and of the laws
+    called one by one, and runs as both to rounding (the Python loop's actuator lag and
+    ``A u`` are NumPy's, so this path is not bitwise the native one)."""
     from uvms_osc import ThrusterAllocator
     from uvms_osc.simulation import SATURATION_TOL
 
@@ -403,16 +482,26 @@ def test_stacked_laws_hold_like_the_laws_under_saturation():
     # an initial push that the thrusters cannot match on about a quarter of the steps
     args = (sc.references, sc.xi0, sc.zeta0 + 0.03, T_FINAL, sc.dt)
     a = simulate(plant, ctrl, stacked, *args, allocator=alloc)
+    n = native_run(plant, ctrl, law_pairs()[0], *args, allocator=alloc)
     b = simulate(plant, ctrl, each, *args, allocator=alloc)
-    assert_same(a, b)
-    np.testing.assert_array_equal(a.u_actual, b.u_actual)
     lower, upper = plant.actuator_limits
-    scale = np.maximum(1.0, np.abs(a.tau).max(axis=1))
-    sat = np.any((a.u_command <= lower) | (a.u_command >= upper), axis=1)
-    held = sat & (np.abs(a.allocation_residual).max(axis=1) > SATURATION_TOL * scale)
+
+    def held_steps(r):
+        scale = np.maximum(1.0, np.abs(r.tau).max(axis=1))
+        sat = np.any((r.u_command <= lower) | (r.u_command >= upper), axis=1)
+        return sat & (np.abs(r.allocation_residual).max(axis=1) > SATURATION_TOL * scale)
+
+    held = held_steps(a)
     assert held.any() and not held.all()
-    dv = np.abs(np.diff(a.tasks[0].v, axis=0)).max(axis=1)
-    assert np.all(dv[held[:-1]] == 0.0)
+    for other in (n, b):
+        assert_same(a, other, TOL)
+        # the regularized allocation (1e-6) amplifies rounding in tau: about 6e-12 of |u|
+        for name in ("u_command", "u_actual", "tau_applied"):
+            assert_close(getattr(a, name), getattr(other, name), 1e-10, what=name)
+        np.testing.assert_array_equal(held_steps(other), held)
+    for r in (a, n, b):
+        dv = np.abs(np.diff(r.tasks[0].v, axis=0)).max(axis=1)
+        assert np.all(dv[held[:-1]] == 0.0) and np.all(dv[~held[:-1]] > 0.0)
 
 
 def test_a_gsta_shared_by_two_tasks_runs_as_before(setup):

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import _core
 from .._native import mirrored
 
 __all__ = ["TaskLaw", "PD", "GSTA", "sgn", "sig"]
@@ -267,106 +268,69 @@ def _stack(gains, dims) -> np.ndarray:
     return out
 
 
-# bound once: the stacks call them a few dozen times a step on arrays of a dozen numbers,
-# where the lookup and keyword parsing would cost as much as the arithmetic
-_mul, _add, _sub, _div = np.multiply, np.add, np.subtract, np.divide
-_tanh, _abs, _sqrt, _dot = np.tanh, np.abs, np.sqrt, np.dot
 _F64 = np.dtype(np.float64)
 
 
 class _PDStack:
     """Built-in :class:`PD` laws of several tasks as one set of coordinates.
 
-    :meth:`command` is :meth:`PD.command` of every law at once: the same elementwise
-    operations in the same order, so the same numbers. ``e``, ``e_dot``, ``x_ddot_d`` and
-    ``a`` are 1-D views (the stacked coordinates) that the caller fills and reads.
+    :meth:`command` is :meth:`PD.command` of every law at once, run natively
+    (:class:`uvms_osc._core.PDKernel`, the native ``Simulator``'s PD, the same operations in
+    the same order as :meth:`PD.command`, so the same numbers). It reads the stacked error,
+    error rate and feedforward from the caller's ``row`` and writes the acceleration there;
+    ``offsets`` are the starts of those four blocks.
     """
 
-    def __init__(self, laws, dims, e, e_dot, x_ddot_d, a):
+    def __init__(self, laws, dims, row, offsets):
         for law, d in zip(laws, dims):
             _check_size(law.kp, d, "kp")
             _check_size(law.kd, d, "kd")
         kp = _stack([law.kp for law in laws], dims)
         kd = _stack([law.kd for law in laws], dims)
-        self._args = (kp, kd, e, e_dot, x_ddot_d, a, np.empty(e.size))
-
-    def command(self):
-        kp, kd, e, e_dot, x_ddot_d, a, t = self._args
-        _mul(kd, e_dot, t)  # a = x_ddot_d - kd e_dot - kp e  (23)
-        _sub(x_ddot_d, t, a)
-        _mul(kp, e, t)
-        _sub(a, t, a)
+        self.kernel = _core.PDKernel(row, tuple(offsets), kp.tolist(), kd.tolist())
+        self.command = self.kernel.command
 
 
 class _GSTAStack:
     """Built-in :class:`GSTA` laws of several tasks as one set of coordinates.
 
-    :meth:`command` and :meth:`advance` are :meth:`GSTA.command` and :meth:`GSTA.advance` of
-    every law at once, with the same elementwise operations in the same order (the gain
-    products ``1.5 L``, ``L L``, ``-A``, ``-B`` are formed once; they are the left operands
-    that ``GSTA.command`` forms first), so the same numbers. The integrator state ``v`` lives
-    in the caller's array ``v`` (a view; ``v`` before the step's advance is what the caller
-    records), ``sigma`` likewise; :meth:`finish` hands each law its own copies of ``v``,
-    ``sigma`` and ``v_dot`` and its last controllable basis, as if it had run alone.
+    :meth:`command` and :meth:`advance_native` run :meth:`GSTA.command` and
+    :meth:`GSTA.advance` of every law at once in one native call each
+    (:class:`uvms_osc._core.GSTAKernel`, the loops of the native ``Simulator``'s GSTA). The
+    numbers stay in Python arrays: the error, error rate, feedforward, acceleration, ``sigma``
+    and the integrator state ``v`` are blocks of the caller's ``row`` (``offsets`` their
+    starts; ``v`` before the step's advance is what the caller records), ``v_dot`` is this
+    stack's array. :meth:`advance_native` reads the bases, weights and ranks from the Rust
+    controller's ``ControlFactors``; :meth:`advance` takes them as arrays from any other
+    controller and runs :meth:`GSTA.advance`'s NumPy operations. :meth:`finish` hands each law
+    its own copies of ``v``, ``sigma`` and ``v_dot`` and its last controllable basis, as if it
+    had run alone.
     """
 
-    def __init__(self, laws, dims, tasks, e, e_dot, x_ddot_d, a, sigma, v):
+    def __init__(self, laws, dims, tasks, row, offsets):
         self.laws, self.dims = list(laws), list(dims)
         for law, d in zip(self.laws, self.dims):
             law._check_dim(d)
-        n = e.size
-        self.sigma, self.v, self.v_dot = sigma, v, np.empty(n)
-        self._args = (
-            e,
-            e_dot,
-            x_ddot_d,
-            a,
-            sigma,
-            v,
-            self.v_dot,
-            _stack([law.Omega for law in self.laws], dims),
-            _stack([law.eps for law in self.laws], dims),
-            _stack([law.L for law in self.laws], dims),
-            _stack([1.5 * law.L for law in self.laws], dims),
-            _stack([law.L * law.L for law in self.laws], dims),
-            _stack([-law.A for law in self.laws], dims),
-            _stack([-law.B for law in self.laws], dims),
-            np.full(n, 0.5),
-            *(np.empty(n) for _ in range(5)),
-        )
+        n = sum(self.dims)
+        s0, v0 = offsets[4], offsets[5]
+        self.sigma, self.v, self.v_dot = row[s0 : s0 + n], row[v0 : v0 + n], np.zeros(n)
         self._parts = []
         start = 0
         for i, law, d in zip(tasks, self.laws, self.dims):
             sl = slice(start, start + d)
-            v[sl] = np.zeros(d) if law.v is None else law.v
-            self._parts.append((i, d, v[sl], self.v_dot[sl]))
+            self.v[sl] = np.zeros(d) if law.v is None else law.v
+            self._parts.append((i, d, self.v[sl], self.v_dot[sl]))
             start += d
         self._frozen = [None] * len(self.laws)
-
-    def command(self):
-        e, e_dot, x_ddot_d, a, s, v, v_dot, Om, eps, L, L15, LL, negA, negB, half, sg, sq, t1, t2, t3 = (
-            self._args
+        gains = [
+            _stack([getattr(law, g) for law in self.laws], dims).tolist() for g in ("A", "B", "L", "Omega")
+        ]
+        eps = _stack([law.eps for law in self.laws], dims).tolist()
+        self.kernel = _core.GSTAKernel(
+            row, tuple(offsets), self.v_dot, *gains, eps, [int(i) for i in tasks], self.dims
         )
-        _mul(Om, e, t1)
-        _add(e_dot, t1, s)  # (26) sigma = e_dot + Omega e
-        _div(s, eps, sg)
-        _tanh(sg, sg)  # sgn(s) = tanh(s / eps)
-        _abs(s, sq)
-        _sqrt(sq, sq)
-        _mul(sq, sg, sq)  # [s]^(1/2)
-        _mul(L, s, t1)
-        _add(sq, t1, t1)  # phi1 = [s]^(1/2) + L s  (25)
-        _mul(half, sg, t2)
-        _mul(L15, sq, t3)
-        _add(t2, t3, t2)
-        _mul(LL, s, t3)
-        _add(t2, t3, t2)  # phi2 = 1/2 sgn(s) + 3/2 L [s]^(1/2) + L^2 s  (25)
-        _mul(negB, t2, v_dot)  # v_dot = -B phi2  (28)
-        _mul(Om, e_dot, t2)
-        _sub(x_ddot_d, t2, t2)  # x_ddot_r = x_ddot_d - Omega e_dot
-        _mul(negA, t1, a)
-        _add(a, v, a)
-        _add(a, t2, a)  # a = -A phi1 + v + x_ddot_r  (28)
+        self.command = self.kernel.command
+        self.advance_native = self.kernel.advance
 
     def advance(self, dt, bases, weights=None, held_ranks=None):
         """``v += dt U diag(w) U^T v_dot`` per law, ``U = bases[task]`` (``GSTA.advance``);
@@ -375,24 +339,27 @@ class _GSTAStack:
         for j, (i, d, v, v_dot) in enumerate(self._parts):
             U = bases[i]
             if U is None:
-                _add(v, dt * v_dot, v)
+                np.add(v, dt * v_dot, v)
                 self._frozen[j] = np.zeros((d, 0))
                 continue
             if not (type(U) is np.ndarray and U.dtype is _F64 and U.ndim == 2 and U.shape[0] == d):
                 U = np.asarray(U, dtype=float).reshape(d, -1)
-            c = _dot(v_dot, U)  # U^T v_dot, as GSTA.advance
+            c = np.dot(v_dot, U)  # U^T v_dot, as GSTA.advance
             if held_ranks is not None:
                 c = np.zeros(held_ranks[i]).reshape(U.shape[1]) * c
             elif weights is not None:
                 c = np.asarray(weights[i], dtype=float).reshape(U.shape[1]) * c
-            p = _dot(U, c)
-            _mul(dt, p, p)
-            _add(v, p, v)
+            p = np.dot(U, c)
+            np.multiply(dt, p, p)
+            np.add(v, p, v)
             self._frozen[j] = U
 
-    def finish(self):
+    def finish(self, bases=None):
         """Give every law its state after the run: ``v``, ``sigma`` and ``v_dot`` of its last
-        step (copies) and the controllable basis of its last advance."""
+        step (copies) and the controllable basis of its last advance (``bases``, the last
+        step's per-task bases, after :meth:`advance_native`)."""
+        if bases is not None:
+            self._frozen = [bases[i] for i, *_ in self._parts]
         start = 0
         for law, d, frozen in zip(self.laws, self.dims, self._frozen):
             sl = slice(start, start + d)
