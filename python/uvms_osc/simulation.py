@@ -21,10 +21,14 @@ The per-step work is kept small for the built-in pieces, chosen once per run by 
 exact-class rule of the native protocol (``docs/design.md``): on a Rust model, built-in tasks
 with built-in references are evaluated in one native call a step
 (:class:`uvms_osc._core.LoopEvaluator`, the native ``Simulator``'s own functions), and the
-built-in ``PD`` and ``GSTA`` laws run stacked, as one NumPy vector each, with the same
-operations as the laws themselves (their state stays in Python and goes back to each law
-object). Every other task, reference and law is called through its methods, per task, as
-step 1-3 say. Every number of a step lives in one preallocated row, copied once into the
+built-in ``PD`` and ``GSTA`` laws run stacked, one native call each a step
+(:class:`uvms_osc._core.GSTAKernel`, ``PDKernel``: the native ``Simulator``'s law loops, on
+arrays Python owns; their state stays in Python and goes back to each law object). With the
+Rust controller the GSTA advance reads the bases, weights and ranks from its output's
+factors, so such a run (without actuators) equals the native ``Simulator``'s bit for bit; with any other
+controller the stack advances with NumPy, as :meth:`~uvms_osc.control.GSTA.advance` does.
+Every other task, reference and law is called through its methods, per task, as step 1-3
+say. Every number of a step lives in one preallocated row, copied once into the
 recording.
 """
 

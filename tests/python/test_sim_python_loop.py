@@ -37,6 +37,9 @@ from uvms_osc.trajectories import JointReference, MinJerkWaypoints, PoseReferenc
 
 T_FINAL = 1.5
 TOL = 1e-12
+# smooth-transition bands wide enough that both pose tasks' directions carry weights well
+# below 1 on every step of the run (so the weighted advance is exercised, not only w = 1)
+WIDTHS = [50.0, 200.0, 25.0]
 FIELDS = ("reference", "value", "error", "error_rate", "acceleration", "rank", "sigma", "v")
 
 
@@ -265,7 +268,7 @@ def test_stacked_laws_equal_the_native_simulator_bit_for_bit(setup, transition):
     the native loop's bit for bit, every step (not only the first)."""
     est, plant, sc, _ = setup
     ctrl = _core.TaskPriorityController(
-        est, sc.tasks, sc.rank_threshold, rank_transition=transition, transition_width=[1.0, 1.5, 25.0]
+        est, sc.tasks, sc.rank_threshold, rank_transition=transition, transition_width=WIDTHS
     )
     stacked, _ = law_pairs()
     args = (sc.references, sc.xi0, sc.zeta0, T_FINAL, sc.dt)
@@ -273,6 +276,35 @@ def test_stacked_laws_equal_the_native_simulator_bit_for_bit(setup, transition):
     b = native_run(plant, ctrl, law_pairs()[0], *args)
     assert_same(a, b)
     assert np.linalg.norm(stacked[0].v) > 0.0
+    if transition == "smooth":  # the weights the advance used were well below 1
+        w = ctrl.compute(a.xi[-1], a.zeta[-1], [np.zeros(6), np.zeros(6), np.zeros(8)]).transition_weights
+        assert max(np.min(w[0]), np.min(w[1])) < 0.5
+
+
+@pytest.mark.parametrize(
+    "kw",
+    [
+        {"integrator": "rk4"},
+        {"current": {"kind": "constant", "velocity": [0.1, 0.05, 0.0]}},
+        {
+            "current": {
+                "kind": "sinusoid",
+                "mean": [0.1, 0.0, 0.0],
+                "amplitude": [0.05, 0.0, 0.0],
+                "period": 2.0,
+            }
+        },
+    ],
+)
+def test_study_run_equals_the_native_simulator_bit_for_bit(setup, kw):
+    """The study's laws, with another integrator or a sea current: still the native run."""
+    _, plant, sc, ctrl = setup
+    args = (sc.references, sc.xi0, sc.zeta0, T_FINAL, sc.dt)
+    laws = sc.laws("gsta")
+    assert_same(
+        simulate(plant, ctrl, laws, *args, **kw), native_run(plant, ctrl, sc.laws("gsta"), *args, **kw)
+    )
+    assert np.linalg.norm(laws[0].v) > 0.0
 
 
 @pytest.mark.parametrize("transition", ["hard", "smooth"])
@@ -282,7 +314,7 @@ def test_stacked_laws_equal_the_laws_to_rounding(setup, transition):
     object left in the same state, each owning its arrays."""
     est, plant, sc, _ = setup
     ctrl = _core.TaskPriorityController(
-        est, sc.tasks, sc.rank_threshold, rank_transition=transition, transition_width=[1.0, 1.5, 25.0]
+        est, sc.tasks, sc.rank_threshold, rank_transition=transition, transition_width=WIDTHS
     )
     stacked, each = law_pairs()
     a = simulate(plant, ctrl, stacked, sc.references, sc.xi0, sc.zeta0, T_FINAL, sc.dt)
