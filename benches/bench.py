@@ -15,11 +15,14 @@ What is timed (the nominal Eelume at THETA0 with a nonzero zeta, unless said oth
 - ``TaskPriorityController.compute``: the Rust one and the NumPy reference one (on the
   reference model), the study's three tasks;
 - one closed-loop step: ``_core.Simulator.step()`` (native, called from Python); one step
-  of ``uvms_osc.simulate`` with the Rust controller and plant and the Python GSTA laws (a
+  of ``uvms_osc.simulate`` with the Rust controller and plant and the study's GSTA laws (a
   200-step run divided by 200, setup included), once with the built-in tasks and laws (the
-  fast path: ``_core.LoopEvaluator`` and the stacked laws) and once with user-defined
-  subclasses of them (every task and law through its Python methods); one step of
-  ``simulate`` with the NumPy reference model and controller (a shorter run);
+  fast path: ``_core.LoopEvaluator`` and the stacked laws on ``_core.GSTAKernel`` and
+  ``PDKernel``) and once with user-defined subclasses of them (every task and law through
+  its Python methods); these three are sampled interleaved (one sample of each in turn, so
+  a change of machine load hits them alike) and their ratios are medians of the same
+  rounds' ratios; one step of ``simulate`` with the NumPy reference model and controller
+  (a shorter run);
 - the whole native study, PD and GSTA, 60 s at 100 Hz each (``Simulator.run()``), seconds;
 - ``_core.run_batch`` throughput (simulated seconds per wall second) on 4 simulators of
   10 s with threads=1 and threads=2, and the 2-vs-1 scaling;
@@ -89,6 +92,31 @@ def median_run_us(run, n_calls: int, *, repeats: int, setup=None) -> float:
     return statistics.median(samples)
 
 
+def interleaved_medians(runs: dict, *, repeats: int, base: str) -> tuple[dict, dict]:
+    """``runs[name] = (run, n_calls, setup)``: one sample of each in turn, ``repeats`` rounds.
+    Returns the median per-call time of each (microseconds) and, for every other name, the
+    median over the rounds of its sample divided by ``base``'s sample of the same round."""
+    for run, _, setup in runs.values():  # warm up
+        if setup is not None:
+            setup()
+        run()
+    samples = {name: [] for name in runs}
+    for _ in range(repeats):
+        for name, (run, n_calls, setup) in runs.items():
+            if setup is not None:
+                setup()
+            t0 = time.perf_counter_ns()
+            run()
+            samples[name].append((time.perf_counter_ns() - t0) / n_calls / 1e3)
+    med = {name: statistics.median(v) for name, v in samples.items()}
+    ratios = {
+        name: statistics.median(x / y for x, y in zip(v, samples[base]))
+        for name, v in samples.items()
+        if name != base
+    }
+    return med, ratios
+
+
 # --------------------------------------------------------------------------------------
 # the benchmarks
 # --------------------------------------------------------------------------------------
@@ -145,21 +173,18 @@ def bench_closed_loop(q: dict) -> dict:
     ctrl = _core.TaskPriorityController(est, sc.tasks, sc.rank_threshold)
     sim = _core.Simulator(plant, ctrl, sc.laws("gsta"), sc.references, sc.xi0, sc.zeta0, sc.t_final, sc.dt)
     n = min(q["sim_steps"], sim.n_steps)
-    out["Simulator.step (native, from Python)"] = median_run_us(
-        lambda: [sim.step() for _ in range(n)], n, repeats=q["loop_repeats"], setup=sim.reset
-    )
 
-    # the Python loop, Rust controller and plant, Python GSTA laws
+    def native_steps():
+        for _ in range(n):
+            sim.step()
+
+    # the Python loop, Rust controller and plant, the built-in (stacked, native) laws
     steps = q["py_steps"]
     sc2 = eelume_study(est, t_final=steps * 0.01)
     ctrl2 = _core.TaskPriorityController(est, sc2.tasks, sc2.rank_threshold)
 
     def python_loop():
         simulate(plant, ctrl2, sc2.laws("gsta"), sc2.references, sc2.xi0, sc2.zeta0, sc2.t_final, sc2.dt)
-
-    out["simulate step (Python loop, Rust ctrl+plant)"] = median_run_us(
-        python_loop, steps, repeats=q["loop_repeats"]
-    )
 
     # the same loop with user-defined tasks and laws (pass-through subclasses, which the
     # exact-class rule keeps off the fast path): every task and law through its methods
@@ -171,9 +196,23 @@ def bench_closed_loop(q: dict) -> dict:
         laws = [user_gsta(**GSTA_GAINS), user_gsta(**GSTA_GAINS), user_pd(0.0, KD_JOINTS)]
         simulate(plant, ctrl2, laws, sc2.references, sc2.xi0, sc2.zeta0, sc2.t_final, sc2.dt, tasks=tasks)
 
-    out["simulate step (Python loop, user-defined tasks and laws)"] = median_run_us(
-        user_loop, steps, repeats=q["loop_repeats"]
+    native_key = "Simulator.step (native, from Python)"
+    fast_key = "simulate step (Python loop, Rust ctrl+plant)"
+    user_key = "simulate step (Python loop, user-defined tasks and laws)"
+    med, ratios = interleaved_medians(
+        {
+            native_key: (native_steps, n, sim.reset),
+            fast_key: (python_loop, steps, None),
+            user_key: (user_loop, steps, None),
+        },
+        repeats=q["loop_repeats"],
+        base=native_key,
     )
+    out.update(med)
+    out["per-round ratio: Python loop with Rust / native Simulator.step"] = ratios[fast_key]
+    out["per-round ratio: Python loop with user-defined tasks and laws / native Simulator.step"] = ratios[
+        user_key
+    ]
 
     # the NumPy reference loop
     ref_est, ref_plant = eelume.reference_model(eelume.NOMINAL), eelume.reference_model(eelume.PERTURBED)
@@ -297,7 +336,7 @@ QUALITY = {
         sim_steps=2000,
         py_steps=200,
         ref_steps=20,
-        loop_repeats=5,
+        loop_repeats=15,
         ref_repeats=3,
         study_repeats=3,
         batch_t_final=10.0,
@@ -309,7 +348,7 @@ QUALITY = {
         sim_steps=300,
         py_steps=50,
         ref_steps=5,
-        loop_repeats=2,
+        loop_repeats=3,
         ref_repeats=1,
         study_repeats=1,
         batch_t_final=2.0,
@@ -327,7 +366,7 @@ def run(quick: bool) -> dict:
     results.update(bench_study(q))
     results.update(bench_batch(q))
     pin = bench_pinocchio(q)
-    derived = {}
+    derived = {k: results.pop(k) for k in [k for k in results if k.startswith("per-round ratio")]}
     ref_step = results["simulate step (NumPy reference)"]
     derived["speedup per closed-loop step: NumPy reference / native Simulator.step"] = (
         ref_step / results["Simulator.step (native, from Python)"]
@@ -415,7 +454,7 @@ def print_table(report: dict) -> None:
     print("Ratios")
     for k, v in der.items():
         if not k.startswith("ours / pinocchio"):
-            print(f"  {k:<{dwidth}}{v:8.1f} x")
+            print(f"  {k:<{dwidth}}{v:8.2f} x")
 
 
 def main(argv=None) -> int:
