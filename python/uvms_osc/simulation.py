@@ -463,6 +463,7 @@ def simulate(
     gsta_native_advance = gsta.advance_native if gsta is not None and shared else None
     need_bases = bool(user_laws) or (gsta is not None and gsta_native_advance is None)
     rank_v = views["rank"]
+    ranks_in_row = None  # the ranks the row holds (they change rarely: written when they do)
     recorded = row[: lay.recorded]
     if ev is not None:
         store = ev.store
@@ -485,6 +486,7 @@ def simulate(
 
         current = current_from_spec(current)
     plant_step = getattr(plant, "step", None)
+    fresh_arrays = isinstance(plant, _core.Model)  # its step returns new float64 arrays
     smooth = getattr(controller, "rank_transition", "hard") == "smooth"
     status = "ok"
     k_done = 0
@@ -513,7 +515,9 @@ def simulate(
         out = controller.compute(xi, zeta, accelerations)
         tau = np.asarray(out.tau, dtype=float)
         finite = store(c_tau, nv, tau)
-        rank_v[:] = out.ranks
+        ranks = out.ranks
+        if not shared or ranks != ranks_in_row:  # the Rust controller's is a fresh list
+            rank_v[:] = ranks_in_row = ranks
         ROWS[k] = recorded  # the state, tau and every task's numbers at the start of the step
         held = False
         if lag is not None and finite:
@@ -552,7 +556,8 @@ def simulate(
                 xi, zeta = plant_step(xi, zeta, tau_plant, dt, integrator)
             else:
                 xi, zeta = plant_step(xi, zeta, tau_plant, dt, integrator, current=flow)
-            xi, zeta = np.asarray(xi, dtype=float), np.asarray(zeta, dtype=float)
+            if not fresh_arrays:
+                xi, zeta = np.asarray(xi, dtype=float), np.asarray(zeta, dtype=float)
         else:
             xi, zeta = integrators.step(plant, xi, zeta, tau_plant, dt, integrator, current=flow)
         if not (store(c_xi, nq, xi) & store(c_zeta, nv, zeta)):

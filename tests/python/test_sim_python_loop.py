@@ -307,6 +307,19 @@ def test_study_run_equals_the_native_simulator_bit_for_bit(setup, kw):
     assert np.linalg.norm(laws[0].v) > 0.0
 
 
+@pytest.mark.parametrize("kind", ["pd", "gsta"])
+def test_full_study_equals_the_native_simulator_bit_for_bit(kind):
+    """The whole 60 s study, through the end-effector task's rank drop (the ranks the row
+    records change, the GSTA advances on shrinking bases): the native run, bit for bit."""
+    est, plant = eelume.model(eelume.NOMINAL), eelume.model(eelume.PERTURBED)
+    sc = eelume_study(est)
+    ctrl = _core.TaskPriorityController(est, sc.tasks, sc.rank_threshold)
+    args = (sc.references, sc.xi0, sc.zeta0, sc.t_final, sc.dt)
+    a = simulate(plant, ctrl, sc.laws(kind), *args)
+    assert a.t.size == 6000 and a.tasks[1].rank.min() < 6 and a.tasks[2].rank.max() > 2
+    assert_same(a, native_run(plant, ctrl, sc.laws(kind), *args))
+
+
 @pytest.mark.parametrize("transition", ["hard", "smooth"])
 def test_stacked_laws_equal_the_laws_to_rounding(setup, transition):
     """Against the laws called one by one (their NumPy command and advance): the same run to
