@@ -19,10 +19,11 @@ What is timed (the nominal Eelume at THETA0 with a nonzero zeta, unless said oth
   200-step run divided by 200, setup included), once with the built-in tasks and laws (the
   fast path: ``_core.LoopEvaluator`` and the stacked laws on ``_core.GSTAKernel`` and
   ``PDKernel``) and once with user-defined subclasses of them (every task and law through
-  its Python methods); these three are sampled interleaved (one sample of each in turn, so
-  a change of machine load hits them alike) and their ratios are medians of the same
-  rounds' ratios; one step of ``simulate`` with the NumPy reference model and controller
-  (a shorter run);
+  its Python methods); the native loop over those same steps (``Simulator.run()`` of the
+  same scenario and horizon, divided by its steps); these four are sampled interleaved (one
+  sample of each in turn, so a change of machine load hits them alike), and the per-round
+  ratios are medians of the same rounds' ratios to that like-for-like native loop; one step
+  of ``simulate`` with the NumPy reference model and controller (a shorter run);
 - the whole native study, PD and GSTA, 60 s at 100 Hz each (``Simulator.run()``), seconds;
 - ``_core.run_batch`` throughput (simulated seconds per wall second) on 4 simulators of
   10 s with threads=1 and threads=2, and the 2-vs-1 scaling;
@@ -196,21 +197,32 @@ def bench_closed_loop(q: dict) -> dict:
         laws = [user_gsta(**GSTA_GAINS), user_gsta(**GSTA_GAINS), user_pd(0.0, KD_JOINTS)]
         simulate(plant, ctrl2, laws, sc2.references, sc2.xi0, sc2.zeta0, sc2.t_final, sc2.dt, tasks=tasks)
 
+    # the native loop over the very steps the Python loops run (same scenario and horizon),
+    # the like-for-like base of the per-round ratios
+    sim2 = _core.Simulator(
+        plant, ctrl2, sc2.laws("gsta"), sc2.references, sc2.xi0, sc2.zeta0, sc2.t_final, sc2.dt
+    )
+
+    def native_same_steps():
+        sim2.run()
+
     native_key = "Simulator.step (native, from Python)"
+    same_key = "Simulator.run per step (native, the Python loops' steps)"
     fast_key = "simulate step (Python loop, Rust ctrl+plant)"
     user_key = "simulate step (Python loop, user-defined tasks and laws)"
     med, ratios = interleaved_medians(
         {
+            same_key: (native_same_steps, sim2.n_steps, sim2.reset),
             native_key: (native_steps, n, sim.reset),
             fast_key: (python_loop, steps, None),
             user_key: (user_loop, steps, None),
         },
         repeats=q["loop_repeats"],
-        base=native_key,
+        base=same_key,
     )
     out.update(med)
-    out["per-round ratio: Python loop with Rust / native Simulator.step"] = ratios[fast_key]
-    out["per-round ratio: Python loop with user-defined tasks and laws / native Simulator.step"] = ratios[
+    out["per-round ratio: Python loop with Rust / native loop, same steps"] = ratios[fast_key]
+    out["per-round ratio: Python loop with user-defined tasks and laws / native loop, same steps"] = ratios[
         user_key
     ]
 
