@@ -21,10 +21,14 @@ The per-step work is kept small for the built-in pieces, chosen once per run by 
 exact-class rule of the native protocol (``docs/design.md``): on a Rust model, built-in tasks
 with built-in references are evaluated in one native call a step
 (:class:`uvms_osc._core.LoopEvaluator`, the native ``Simulator``'s own functions), and the
-built-in ``PD`` and ``GSTA`` laws run stacked, as one NumPy vector each, with the same
-operations as the laws themselves (their state stays in Python and goes back to each law
-object). Every other task, reference and law is called through its methods, per task, as
-step 1-3 say. Every number of a step lives in one preallocated row, copied once into the
+built-in ``PD`` and ``GSTA`` laws run stacked, one native call each a step
+(:class:`uvms_osc._core.GSTAKernel`, ``PDKernel``: the native ``Simulator``'s law loops, on
+arrays Python owns; their state stays in Python and goes back to each law object). With the
+Rust controller the GSTA advance reads the bases, weights and ranks from its output's
+factors, so such a run (without actuators) equals the native ``Simulator``'s bit for bit; with any other
+controller the stack advances with NumPy, as :meth:`~uvms_osc.control.GSTA.advance` does.
+Every other task, reference and law is called through its methods, per task, as step 1-3
+say. Every number of a step lives in one preallocated row, copied once into the
 recording.
 """
 
@@ -434,16 +438,17 @@ def simulate(
             [laws[i] for i in g],
             [dims[i] for i in g],
             g,
-            *(row[lay.block(name, g)] for name in ("error", "error_rate", "feedforward", "acceleration")),
-            row[lay.state_block("sigma", g)],
-            row[lay.state_block("v", g)],
+            row,
+            [lay.block(name, g).start for name in ("error", "error_rate", "feedforward", "acceleration")]
+            + [lay.state_block(name, g).start for name in ("sigma", "v")],
         )
     if lay.pd:
         p = lay.pd
         pd = _PDStack(
             [laws[i] for i in p],
             [dims[i] for i in p],
-            *(row[lay.block(name, p)] for name in ("error", "error_rate", "feedforward", "acceleration")),
+            row,
+            [lay.block(name, p).start for name in ("error", "error_rate", "feedforward", "acceleration")],
         )
     user_laws = [(i, laws[i]) for i in lay.other]  # called through their methods, per task
     e_v, ed_v, ff_v, acc_v = (views[name] for name in ("error", "error_rate", "feedforward", "acceleration"))
@@ -451,7 +456,14 @@ def simulate(
     # The Rust controller copies its arguments, so it can take views of the row; any other
     # controller gets fresh arrays every step.
     shared = isinstance(controller, _core.TaskPriorityController)
+    # The stacked laws' arithmetic runs natively; the GSTA advance reads the bases, weights
+    # and ranks from the Rust controller's factors, any other controller's output in Python.
+    gsta_command = None if gsta is None else gsta.command
+    pd_command = None if pd is None else pd.command
+    gsta_native_advance = gsta.advance_native if gsta is not None and shared else None
+    need_bases = bool(user_laws) or (gsta is not None and gsta_native_advance is None)
     rank_v = views["rank"]
+    ranks_in_row = None  # the ranks the row holds (they change rarely: written when they do)
     recorded = row[: lay.recorded]
     if ev is not None:
         store = ev.store
@@ -474,6 +486,7 @@ def simulate(
 
         current = current_from_spec(current)
     plant_step = getattr(plant, "step", None)
+    fresh_arrays = isinstance(plant, _core.Model)  # its step returns new float64 arrays
     smooth = getattr(controller, "rank_transition", "hard") == "smooth"
     status = "ok"
     k_done = 0
@@ -489,10 +502,10 @@ def simulate(
             ff_v[i][:] = task.reference_acceleration(ref)
             ref_v[i][:] = task.reference_value(ref)
             val_v[i][:] = task.value(model, xi)
-        if gsta is not None:
-            gsta.command()
-        if pd is not None:
-            pd.command()
+        if gsta_command is not None:
+            gsta_command()
+        if pd_command is not None:
+            pd_command()
         for i, law in user_laws:
             acc_v[i][:] = law.command(t, e_v[i].copy(), ed_v[i].copy(), ff_v[i].copy())
             if sig_v[i] is not None:
@@ -502,15 +515,20 @@ def simulate(
         out = controller.compute(xi, zeta, accelerations)
         tau = np.asarray(out.tau, dtype=float)
         finite = store(c_tau, nv, tau)
-        rank_v[:] = out.ranks
+        ranks = out.ranks
+        if not shared or ranks != ranks_in_row:  # the Rust controller's is a fresh list
+            rank_v[:] = ranks_in_row = ranks
         ROWS[k] = recorded  # the state, tau and every task's numbers at the start of the step
-        weights = out.transition_weights if smooth else None
         held = False
         if lag is not None and finite:
             alloc = allocator.allocate(xi, tau)
             held = saturated_allocation(alloc, tau)
-        bases = out.controllable_bases
-        if gsta is not None:
+        if need_bases:
+            bases = out.controllable_bases
+            weights = out.transition_weights if smooth else None
+        if gsta_native_advance is not None:
+            gsta_native_advance(dt, out._factors, held)
+        elif gsta is not None:
             gsta.advance(dt, bases, weights, out.ranks if held else None)
         for i, law in user_laws:
             if held:  # anti-windup: the actuators could not deliver tau, hold the integrators
@@ -538,7 +556,8 @@ def simulate(
                 xi, zeta = plant_step(xi, zeta, tau_plant, dt, integrator)
             else:
                 xi, zeta = plant_step(xi, zeta, tau_plant, dt, integrator, current=flow)
-            xi, zeta = np.asarray(xi, dtype=float), np.asarray(zeta, dtype=float)
+            if not fresh_arrays:
+                xi, zeta = np.asarray(xi, dtype=float), np.asarray(zeta, dtype=float)
         else:
             xi, zeta = integrators.step(plant, xi, zeta, tau_plant, dt, integrator, current=flow)
         if not (store(c_xi, nq, xi) & store(c_zeta, nv, zeta)):
@@ -547,7 +566,7 @@ def simulate(
         if progress is not None:
             progress(k + 1, K)
     if gsta is not None and k_done:
-        gsta.finish()
+        gsta.finish(out.controllable_bases if gsta_native_advance is not None else None)
 
     actuator_arrays = {}
     if lag is not None:
