@@ -1,11 +1,13 @@
 """The native closed loop (``uvms_osc._core.Simulator``, ``_core.run_batch``) against the
 Python loop (``uvms_osc.simulation.simulate``) driving the same Rust controller and plant.
 
-The two loops do the same arithmetic in the same order except for the task laws and the
-references (NumPy in ``simulate``, Rust in the Simulator), so they agree to rounding: over
-the full 60 s study the state differs by ~1e-15. ``tau`` is compared relative to its
+With built-in tasks, laws and references the Python loop evaluates them natively too (its
+fast path: ``_core.LoopEvaluator`` and the stacked law kernels), so without actuators the two
+loops agree bit for bit (tests/python/test_sim_python_loop.py asserts that over the full
+study). The tolerances here are the looser contract both loops must meet whatever the path,
+e.g. with user-defined pieces evaluated in NumPy. ``tau`` is compared relative to its
 magnitude: once the end-effector task loses rank (t > ~40 s), ``Lambda_i`` has eigenvalues
-up to ``1/eps`` and amplifies the rounding differences of the state.
+up to ``1/eps`` and amplifies rounding differences of the state.
 """
 
 from __future__ import annotations
