@@ -114,4 +114,21 @@ impl TaskKind {
             TaskKind::External(_) => {}
         }
     }
+
+    /// The logged task value `x`: frame `[p (3), q (4)]`, position `p (3)`, joint angles
+    /// `theta (n)`; `out` has the value's width. Needs `forward_kinematics`. Does nothing for
+    /// `External`.
+    pub fn value(&self, model: &Model, data: &Data, xi: &[f64], out: &mut [f64]) {
+        match *self {
+            TaskKind::Frame(f) | TaskKind::Position(f) => {
+                let X = frame_pose(model, data, f);
+                out[..3].copy_from_slice(X.p.as_slice());
+                if let TaskKind::Frame(_) = self {
+                    out[3..7].copy_from_slice(&rot_to_quat(&X.R));
+                }
+            }
+            TaskKind::Joint => out[..model.n_joints].copy_from_slice(&xi[7..7 + model.n_joints]),
+            TaskKind::External(_) => {}
+        }
+    }
 }

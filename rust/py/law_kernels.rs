@@ -8,12 +8,13 @@
 //! holds handles to them, the blocks' offsets and the stacked per-coordinate gains, and
 //! borrows the arrays on each call, so a call converts no argument array.
 //!
-//! The loops are those of the native `Simulator`'s laws (`rust/sim/laws.rs`, `Law::command`
-//! and `Law::advance`), expression for expression and in the same order, so the Python-driven
+//! The arithmetic is the native `Simulator`'s own (`rust/sim/laws.rs`: `pd_acceleration`,
+//! `gsta_coordinate`, `integrate_controllable`, which `Law` calls too), so the Python-driven
 //! loop and the native loop compute the same numbers. `GSTAKernel.advance` reads each task's
 //! controllable basis, weights and rank straight from the controller's `ControlFactors` (the
 //! Rust controller's output); with any other controller `simulate` advances in Python.
 use super::control::PyControlFactors;
+use crate::sim::laws::{gsta_coordinate, integrate_controllable, pd_acceleration, GstaGains};
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -89,9 +90,8 @@ impl PyPDKernel {
         let [c_e, c_ed, c_ff, c_a] = self.offsets;
         let (kp, kd) = (&self.kp, &self.kd);
         guarded("PDKernel.command", || {
-            // Law::Pd::command
             for k in 0..kp.len() {
-                row[c_a + k] = row[c_ff + k] - kd[k] * row[c_ed + k] - kp[k] * row[c_e + k];
+                row[c_a + k] = pd_acceleration(kp[k], kd[k], row[c_e + k], row[c_ed + k], row[c_ff + k]);
             }
         })
     }
@@ -115,8 +115,9 @@ pub struct PyGSTAKernel {
     /// Per law: its task's index in the controller's output, and its dimension.
     tasks: Vec<usize>,
     dims: Vec<usize>,
-    /// `advance`'s `c = diag(w) U_k^T v_dot`, one law at a time.
+    /// `advance`'s `c = diag(w) U_k^T v_dot`, one law at a time, and the held step's weights.
     tmp: Mutex<Vec<f64>>,
+    zeros: Vec<f64>,
 }
 
 #[pymethods]
@@ -174,6 +175,7 @@ impl PyGSTAKernel {
             tasks,
             dims,
             tmp: Mutex::new(vec![0.0; dmax]),
+            zeros: vec![0.0; dmax],
         })
     }
 
@@ -189,18 +191,10 @@ impl PyGSTAKernel {
         let [c_e, c_ed, c_ff, c_a, c_s, c_v] = self.offsets;
         let Self { A, B, L, Omega, eps, .. } = self;
         guarded("GSTAKernel.command", || {
-            // Law::Gsta::command, expression for expression
             for k in 0..v_dot.len() {
-                let (e, e_dot) = (row[c_e + k], row[c_ed + k]);
-                let s = e_dot + Omega[k] * e;
-                row[c_s + k] = s;
-                let sg = (s / eps[k]).tanh();
-                let sig = s.abs().sqrt() * sg;
-                let phi1 = sig + L[k] * s;
-                let phi2 = 0.5 * sg + 1.5 * L[k] * sig + L[k] * L[k] * s;
-                v_dot[k] = -B[k] * phi2;
-                let xdd_r = row[c_ff + k] - Omega[k] * e_dot;
-                row[c_a + k] = -A[k] * phi1 + row[c_v + k] + xdd_r;
+                let g = GstaGains { A: A[k], B: B[k], L: L[k], Omega: Omega[k], eps: eps[k] };
+                let (e, e_dot, ff, v) = (row[c_e + k], row[c_ed + k], row[c_ff + k], row[c_v + k]);
+                (row[c_s + k], v_dot[k], row[c_a + k]) = gsta_coordinate(g, e, e_dot, ff, v);
             }
         })
     }
@@ -239,22 +233,9 @@ impl PyGSTAKernel {
             let mut start = 0;
             for (&i, &d) in self.tasks.iter().zip(&self.dims) {
                 let (U, weights, rank) = f.task_basis(i).expect("checked above");
+                let w = if held { &self.zeros[..rank] } else { &weights[..rank] };
                 let (v, vd) = (&mut row[c_v + start..c_v + start + d], &v_dot[start..start + d]);
-                // Law::advance: c = U_k^T v_dot (times w) ; v += dt * U_k c
-                for j in 0..rank {
-                    let mut c = 0.0;
-                    for r in 0..d {
-                        c += U[(r, j)] * vd[r];
-                    }
-                    tmp[j] = c * if held { 0.0 } else { weights[j] };
-                }
-                for r in 0..d {
-                    let mut p = 0.0;
-                    for j in 0..rank {
-                        p += U[(r, j)] * tmp[j];
-                    }
-                    v[r] += dt * p;
-                }
+                integrate_controllable(v, vd, U, w, rank, dt, &mut tmp);
                 start += d;
             }
         })

@@ -13,16 +13,15 @@
 //! `evaluate(t, xi, zeta)` writes, for those tasks, the reference value, the task value, the
 //! error, the error rate and the feedforward `x_ddot_d` into the row, with the same functions
 //! in the same order as the native loop (`Reference::evaluate`, `TaskKind::error`, the
-//! frame Jacobian for `J zeta - x_dot_d`, `frame_pose`), so the two loops agree bit for bit
+//! frame Jacobian for `J zeta - x_dot_d`, `TaskKind::value`), so the two loops agree bit for bit
 //! on these numbers. No task law runs here: the laws and their state stay in Python.
 use super::convert::{vec_arg, xi_arg};
 use super::model::PyModel;
-use crate::algorithms::{forward_kinematics, frame_jacobian, frame_pose};
+use crate::algorithms::{forward_kinematics, frame_jacobian};
 use crate::control::TaskKind;
 use crate::data::Data;
 use crate::model::Model;
 use crate::sim::Reference;
-use crate::spatial::rot_to_quat;
 use nalgebra::DMatrix;
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
@@ -193,19 +192,14 @@ impl PyLoopEvaluator {
                             }
                             row[c_ed + r] = s - rate[r];
                         }
-                        let X = frame_pose(m, data, f);
-                        row[c_val..c_val + 3].copy_from_slice(X.p.as_slice());
-                        if vd == 7 {
-                            row[c_val + 3..c_val + 7].copy_from_slice(&rot_to_quat(&X.R));
-                        }
                     }
                     _ => {
                         for r in 0..d {
                             row[c_ed + r] = zeta[6 + r] - rate[r];
                         }
-                        row[c_val..c_val + vd].copy_from_slice(&xi[7..7 + vd]);
                     }
                 }
+                it.kind.value(m, data, xi, &mut row[c_val..c_val + vd]);
                 row[c_ref..c_ref + vd].copy_from_slice(&value[..vd]);
                 row[c_ff..c_ff + d].copy_from_slice(&accel[..d]);
             }

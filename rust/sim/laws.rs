@@ -48,20 +48,13 @@ impl Law {
         match self {
             Law::Pd { kp, kd } => {
                 for k in 0..e.len() {
-                    a[k] = xdd_d[k] - kd[k] * e_dot[k] - kp[k] * e[k];
+                    a[k] = pd_acceleration(kp[k], kd[k], e[k], e_dot[k], xdd_d[k]);
                 }
             }
             Law::Gsta { A, B, L, Omega, eps, v, sigma, v_dot, .. } => {
                 for k in 0..e.len() {
-                    let s = e_dot[k] + Omega[k] * e[k];
-                    sigma[k] = s;
-                    let sg = (s / *eps).tanh();
-                    let sig = s.abs().sqrt() * sg;
-                    let phi1 = sig + L[k] * s;
-                    let phi2 = 0.5 * sg + 1.5 * L[k] * sig + L[k] * L[k] * s;
-                    v_dot[k] = -B[k] * phi2;
-                    let xdd_r = xdd_d[k] - Omega[k] * e_dot[k];
-                    a[k] = -A[k] * phi1 + v[k] + xdd_r;
+                    let g = GstaGains { A: A[k], B: B[k], L: L[k], Omega: Omega[k], eps: *eps };
+                    (sigma[k], v_dot[k], a[k]) = gsta_coordinate(g, e[k], e_dot[k], xdd_d[k], v[k]);
                 }
             }
         }
@@ -72,22 +65,7 @@ impl Law {
     /// the frozen-integrator rule following the controller's weights).
     pub fn advance(&mut self, dt: f64, U: &DMatrix<f64>, weights: &[f64], rank: usize) {
         if let Law::Gsta { v, v_dot, tmp, .. } = self {
-            let d = v.len();
-            // c = U_k^T v_dot ; v += dt * U_k c
-            for j in 0..rank {
-                let mut c = 0.0;
-                for r in 0..d {
-                    c += U[(r, j)] * v_dot[r];
-                }
-                tmp[j] = c * weights[j];
-            }
-            for r in 0..d {
-                let mut p = 0.0;
-                for j in 0..rank {
-                    p += U[(r, j)] * tmp[j];
-                }
-                v[r] += dt * p;
-            }
+            integrate_controllable(v, v_dot, U, weights, rank, dt, tmp);
         }
     }
 
@@ -96,5 +74,67 @@ impl Law {
             Law::Gsta { sigma, v, .. } => Some((sigma, v)),
             _ => None,
         }
+    }
+}
+
+/// Eq. (23) for one coordinate: `a = x_ddot_d - kd e_dot - kp e`.
+#[inline]
+pub fn pd_acceleration(kp: f64, kd: f64, e: f64, e_dot: f64, xdd_d: f64) -> f64 {
+    xdd_d - kd * e_dot - kp * e
+}
+
+/// One coordinate's GSTA gains (eqs. 24–28).
+#[derive(Clone, Copy, Debug)]
+pub struct GstaGains {
+    pub A: f64,
+    pub B: f64,
+    pub L: f64,
+    pub Omega: f64,
+    pub eps: f64,
+}
+
+/// Eqs. (25), (26), (28) for one coordinate, `sgn(s) = tanh(s / eps)`: returns
+/// `(sigma, v_dot, a)` from the error, its rate, the feedforward and the integrator state `v`.
+/// The one place this arithmetic is written: the native simulator's laws and the Python
+/// loop's stacked kernels (`rust/py/law_kernels.rs`) both call it.
+#[inline]
+pub fn gsta_coordinate(g: GstaGains, e: f64, e_dot: f64, xdd_d: f64, v: f64) -> (f64, f64, f64) {
+    let s = e_dot + g.Omega * e;
+    let sg = (s / g.eps).tanh();
+    let sig = s.abs().sqrt() * sg;
+    let phi1 = sig + g.L * s;
+    let phi2 = 0.5 * sg + 1.5 * g.L * sig + g.L * g.L * s;
+    let v_dot = -g.B * phi2;
+    let xdd_r = xdd_d - g.Omega * e_dot;
+    (s, v_dot, -g.A * phi1 + v + xdd_r)
+}
+
+/// `v += dt U_k diag(w) U_k^T v_dot`: the GSTA integrator moves only in the controllable
+/// directions (the first `rank` columns of `U`), each weighted by its rank-transition weight.
+/// `tmp` holds at least `rank` values.
+pub fn integrate_controllable(
+    v: &mut [f64],
+    v_dot: &[f64],
+    U: &DMatrix<f64>,
+    weights: &[f64],
+    rank: usize,
+    dt: f64,
+    tmp: &mut [f64],
+) {
+    let d = v.len();
+    // c = U_k^T v_dot ; v += dt * U_k c
+    for j in 0..rank {
+        let mut c = 0.0;
+        for r in 0..d {
+            c += U[(r, j)] * v_dot[r];
+        }
+        tmp[j] = c * weights[j];
+    }
+    for r in 0..d {
+        let mut p = 0.0;
+        for j in 0..rank {
+            p += U[(r, j)] * tmp[j];
+        }
+        v[r] += dt * p;
     }
 }

@@ -1,13 +1,12 @@
 //! `SimState`: everything one closed-loop run needs, preallocated; `step` allocates nothing.
 use super::{Law, Reference};
 use crate::actuators::{ActuatorLag, Allocator, AllocatorData};
-use crate::algorithms::{actuation_matrix, forward_kinematics, frame_pose, step_in as integrate, Integrator};
+use crate::algorithms::{actuation_matrix, forward_kinematics, step_in as integrate, Integrator};
 use crate::control::{small, Controller, ControllerData, Projectors, TaskKind};
 use crate::data::Data;
 use crate::error::{Error, Result};
 use crate::hydro::current::Current;
 use crate::model::Model;
-use crate::spatial::rot_to_quat;
 use nalgebra::{DMatrix, DVector};
 use std::sync::Arc;
 
@@ -340,18 +339,7 @@ impl SimState {
             }
             let a = &mut self.a[rows];
             self.laws[i].command(&self.e[i], &self.ed[i], &self.ra[i], a);
-            // logged task value
-            match task {
-                TaskKind::Frame(f) | TaskKind::Position(f) => {
-                    let X = frame_pose(m, &self.edata, f);
-                    self.val[i][..3].copy_from_slice(X.p.as_slice());
-                    if let TaskKind::Frame(_) = task {
-                        self.val[i][3..7].copy_from_slice(&rot_to_quat(&X.R));
-                    }
-                }
-                TaskKind::Joint => self.val[i].copy_from_slice(&self.xi[7..]),
-                TaskKind::External(_) => {}
-            }
+            task.value(m, &self.edata, &self.xi, &mut self.val[i]); // the logged task value
             let vd = self.value_dims[i];
             let rec = &mut self.rec;
             rec.reference[i][k * vd..(k + 1) * vd].copy_from_slice(&self.rv[i][..vd]);
