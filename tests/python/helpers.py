@@ -12,7 +12,7 @@ import numpy as np
 
 from uvms_osc.tasks import Task
 
-__all__ = ["assert_close", "CLEAN", "expect", "run_isolated", "Scripted"]
+__all__ = ["assert_close", "assert_same_numbers", "CLEAN", "expect", "run_isolated", "Scripted"]
 
 
 def assert_close(actual, desired, tol: float, *, unit: float = 1.0, what: str = "") -> None:
@@ -34,6 +34,28 @@ def assert_close(actual, desired, tol: float, *, unit: float = 1.0, what: str = 
         f"{label}{int(bad.sum())} of {d.size} entries differ by more than {bound:.3e};"
         f" worst{where}: got {float(a[worst])!r}, expected {float(d[worst])!r} (|diff| {diff[worst]:.3e})"
     )
+
+
+def assert_same_numbers(shipped, generated, path: str = "", ulps: int = 4) -> None:
+    """Assert two parsed documents (dicts, lists, numbers, strings) have the same structure
+    and every number within ``ulps`` units in the last place.
+
+    For generated data compared against a committed file: the file was written on one CPU, and
+    NumPy's SIMD kernels may round the last digit differently on another, so such a test
+    compares parsed numbers, never the text. ``path`` names the first entry that differs."""
+    if isinstance(shipped, dict):
+        assert isinstance(generated, dict) and shipped.keys() == generated.keys(), path
+        for key in shipped:
+            assert_same_numbers(shipped[key], generated[key], f"{path}.{key}", ulps)
+    elif isinstance(shipped, list):
+        assert isinstance(generated, list) and len(shipped) == len(generated), path
+        for i, (x, y) in enumerate(zip(shipped, generated)):
+            assert_same_numbers(x, y, f"{path}[{i}]", ulps)
+    elif isinstance(shipped, float | int) and not isinstance(shipped, bool):
+        x, y = float(shipped), float(generated)
+        assert abs(x - y) <= ulps * np.spacing(max(abs(x), abs(y))), (path, x, y)
+    else:
+        assert shipped == generated, path
 
 
 #: The exception classes a bad argument may raise (never a Rust panic).

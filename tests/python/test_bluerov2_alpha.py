@@ -7,6 +7,7 @@ import pinocchio as pin
 import pytest
 
 import uvms_osc
+from helpers import assert_same_numbers
 from uvms_osc import reference, urdf
 from uvms_osc.vehicles import bluerov2_alpha as b
 
@@ -26,8 +27,24 @@ def test_eelume_alias():
 
 
 def test_shipped_sidecar_is_the_nominal_one():
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10
+        import tomli as tomllib
+
     with open(b.hydrodynamics_path(), encoding="utf-8") as fh:
-        assert fh.read() == b.sidecar_toml(b.NOMINAL)
+        shipped = fh.read()
+    generated = b.sidecar_toml(b.NOMINAL)
+    # the comments and key order are the generator's, line for line
+    strip = [line.split("=")[0] for line in shipped.splitlines()]
+    assert strip == [line.split("=")[0] for line in generated.splitlines()]
+    assert_same_numbers(tomllib.loads(shipped), tomllib.loads(generated))
+
+
+def test_ulp_comparison_fails_on_a_real_difference():
+    with pytest.raises(AssertionError):
+        assert_same_numbers({"a": [0.00026]}, {"a": [0.00026 * (1 + 1e-12)]})
+    assert_same_numbers({"a": [0.00026]}, {"a": [0.00026000000000000003]})
 
 
 def test_structure_and_masses():

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 import uvms_osc
+from helpers import assert_same_numbers
 from uvms_osc import eelume, reference
 
 try:
@@ -59,7 +60,13 @@ def test_write_reproduces_the_committed_files(tmp_path):
     paths = eelume.write(tmp_path / "out")
     assert sorted(p.name for p in paths) == sorted(eelume.DATA_FILES.values())
     for key, fname in eelume.DATA_FILES.items():
-        assert (tmp_path / "out" / fname).read_bytes() == eelume.data_file(key).read_bytes(), fname
+        written = (tmp_path / "out" / fname).read_text(encoding="utf-8")
+        shipped = eelume.data_file(key).read_text(encoding="utf-8")
+        # the same lines up to each value, and the values to a few ulp (any host's SIMD path)
+        assert [ln.split("=")[0] for ln in written.splitlines()] == [
+            ln.split("=")[0] for ln in shipped.splitlines()
+        ], fname
+        assert_same_numbers(tomllib.loads(shipped), tomllib.loads(written), fname)
 
 
 def test_the_write_command(tmp_path):

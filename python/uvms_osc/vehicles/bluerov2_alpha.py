@@ -55,6 +55,7 @@ diverges within a second (docs/bluerov2_alpha.md).
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 from dataclasses import dataclass
@@ -177,9 +178,22 @@ def _strip_theory(length: float) -> np.ndarray:
 
 def _point_drag_at_origin(c: np.ndarray, r_b: np.ndarray) -> np.ndarray:
     """Diagonal quadratic damping at the origin of a drag ``-c |v| v`` at the point ``r_b``:
-    translational ``c``; rotational ``k_i = sum_j c_j |(e_i x r_b)_j|^3``."""
-    k = np.array([np.sum(c * np.abs(np.cross(e, r_b)) ** 3) for e in np.eye(3)])
-    return np.concatenate([c, k])
+    translational ``c``; rotational ``k_i = sum_j c_j |(e_i x r_b)_j|^3``.
+
+    Written in scalar IEEE arithmetic (``a * a * a``, a correctly rounded ``math.fsum``), not
+    with NumPy's vectorised ``** 3`` and pairwise ``sum``: their SIMD paths differ between CPUs
+    (an AMD EPYC and an Intel Xeon wrote different last digits), and the shipped sidecar is
+    generated text that must come out the same on any host."""
+    c = [float(x) for x in c]
+    r = [float(x) for x in r_b]
+    k = []
+    for i in range(3):
+        # (e_i x r)_j is exact: a component of r, negated or zero.
+        cross = [0.0, 0.0, 0.0]
+        j, l = (i + 1) % 3, (i + 2) % 3
+        cross[j], cross[l] = -r[l], r[j]
+        k.append(math.fsum(cj * (abs(x) * abs(x) * abs(x)) for cj, x in zip(c, cross)))
+    return np.array(c + k)
 
 
 def sidecar(params: Parameters = NOMINAL) -> dict:
