@@ -164,6 +164,10 @@ class ControlFactors:
     ``CoreControlOutput``; each method converts one of its fields. Not constructible from
     Python."""
 
+    def jacobians(self) -> list[NDArray[np.float64]]:
+        """The task Jacobians ``J_i``, (d_i, nv) each."""
+    def mass_inverse(self) -> NDArray[np.float64]:
+        """``M^-1`` of the estimate, (nv, nv)."""
     def task_torques(self) -> list[NDArray[np.float64]]: ...
     def projectors(self) -> list[NDArray[np.float64]]:
         """``N_i`` (eq. 9), formed from the factors."""
@@ -175,14 +179,29 @@ class ControlFactors:
 @final
 class ThrusterAllocator:
     """``min ||W^(1/2) (A u - tau)||^2 + regularization ||u||^2`` within the actuator limits,
-    ``A = model.actuation_matrix(xi)`` (BVLS, allocation-free). ``model`` is a core ``Model``
-    or anything with ``to_dict()``. Pickles as ``(model, weights, regularization)``."""
+    ``A = model.actuation_matrix(xi)`` (BVLS, allocation-free). ``priority="tasks"``: first
+    the tasks' acceleration misses ``||J_i M^-1 (A u - tau)||`` in priority order
+    (lexicographic). ``model`` is a core ``Model`` or anything with ``to_dict()``. Pickles as
+    ``(model, weights, regularization, priority)``."""
 
     def __new__(
-        cls, model: Any, weights: float | ArrayLike | None = None, regularization: float = 0.0
+        cls,
+        model: Any,
+        weights: float | ArrayLike | None = None,
+        regularization: float = 0.0,
+        priority: str = "flat",
     ) -> Self: ...
-    def __reduce__(self) -> tuple[Any, tuple[Model, list[float], float]]: ...
-    def allocate(self, xi: ArrayLike, tau: ArrayLike) -> Allocation: ...
+    def __reduce__(self) -> tuple[Any, tuple[Model, list[float], float, str]]: ...
+    def allocate(
+        self,
+        xi: ArrayLike,
+        tau: ArrayLike,
+        jacobians: Sequence[ArrayLike] | None = None,
+        mass_inverse: ArrayLike | None = None,
+        limits: tuple[ArrayLike, ArrayLike] | None = None,
+    ) -> Allocation: ...
+    @property
+    def priority(self) -> str: ...
     @property
     def model(self) -> Model: ...
     @property

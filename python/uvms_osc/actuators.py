@@ -42,6 +42,9 @@ class Allocation:
     iterations : least-squares solves the active-set method took.
     converged : the optimality (KKT) conditions hold; False only if the iteration cap was
         hit, and ``u`` is then within the limits but possibly suboptimal.
+    level_costs : with ``jacobians`` given to ``allocate``: per level of the prioritized
+        problem, ``||G_k u - g_k||^2`` at ``u``: the squared acceleration miss of each task,
+        ``||J_i M^-1 (A u - tau)||^2``, then the flat cost (``cost``). ``None`` otherwise.
     """
 
     u: np.ndarray
@@ -51,6 +54,7 @@ class Allocation:
     cost: float
     iterations: int
     converged: bool
+    level_costs: np.ndarray | None = None
 
 
 class ActuatorLag:

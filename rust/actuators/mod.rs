@@ -3,7 +3,8 @@
 pub mod allocator;
 pub mod bvls;
 pub mod lag;
+pub mod lexls;
 
-pub use allocator::{Allocator, AllocatorData};
+pub use allocator::{Allocator, AllocatorData, Priority};
 pub use bvls::{Bvls, BvlsInfo};
 pub use lag::ActuatorLag;

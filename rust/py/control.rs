@@ -258,6 +258,7 @@ pub struct PyControlFactors {
     weights: Vec<DVector<f64>>,
     rank: Vec<usize>,
     tau_i: DMatrix<f64>,
+    Minv: DMatrix<f64>,
 }
 
 impl PyControlFactors {
@@ -271,6 +272,20 @@ impl PyControlFactors {
 
 #[pymethods]
 impl PyControlFactors {
+    /// The task Jacobians `J_i`, one (d_i, nv) array per task.
+    fn jacobians<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        PyList::new(
+            py,
+            (0..self.task_row.len() - 1).map(|i| {
+                let (a, b) = (self.task_row[i], self.task_row[i + 1]);
+                mat_out(py, &self.Jt.columns(a, b - a).transpose())
+            }),
+        )
+    }
+    /// `M^-1` of the estimate, (nv, nv).
+    fn mass_inverse<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray2<f64>> {
+        mat_out(py, &self.Minv)
+    }
     /// `tau_i` (eq. 17), one (nv,) array per task.
     fn task_torques<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         PyList::new(py, self.tau_i.column_iter().map(|c| vec_out(py, c.as_slice())))
@@ -331,6 +346,7 @@ pub(crate) fn output(py: Python<'_>, ctrl: &Controller, cd: &ControllerData) -> 
         weights: cd.weights.clone(),
         rank: cd.rank.clone(),
         tau_i: cd.tau_i.clone(),
+        Minv: cd.Minv.clone(),
     };
     let tau = vec_out(py, cd.tau.as_slice());
     let ranks = PyList::new(py, cd.rank.iter())?;

@@ -49,7 +49,7 @@ pub struct Actuation {
 
 /// Relative allocation residual above which a saturated allocation holds the integrators
 /// (`uvms_osc.simulation.SATURATION_TOL`).
-pub const SATURATION_TOL: f64 = 1e-3;
+pub const SATURATION_TOL: f64 = crate::actuators::allocator::REALIZED_TOL;
 
 impl Actuation {
     /// The allocation hit a limit and could not realize `tau`:
