@@ -19,6 +19,7 @@ from ._core import __version__ as _core_version
 from .actuators import ActuatorLag, Allocation
 from .batch import simulate_batch
 from .control import GSTA, PD, ControlOutput, TaskLaw
+from .options import RunOptions
 from .simulation import SimulationResult, TaskRecord, simulate
 from .tasks import FrameTask, JointTask, PositionTask, Task
 from .trajectories import JointReference, MinJerkWaypoints, PoseReference
@@ -33,6 +34,7 @@ __all__ = [
     "ThrusterAllocator",
     "Allocation",
     "ActuatorLag",
+    "RunOptions",
     "simulate",
     "simulate_batch",
     "SimulationResult",
