@@ -16,7 +16,7 @@ import importlib as _importlib
 
 from ._core import Model, ModelError, Simulator, TaskPriorityController, ThrusterAllocator
 from ._core import __version__ as _core_version
-from .actuators import ActuatorLag, Allocation
+from .actuators import ActuatorLag, Allocation, ThrusterFault
 from .batch import simulate_batch
 from .control import GSTA, PD, ControlOutput, TaskLaw
 from .options import RunOptions
@@ -34,6 +34,7 @@ __all__ = [
     "ThrusterAllocator",
     "Allocation",
     "ActuatorLag",
+    "ThrusterFault",
     "RunOptions",
     "simulate",
     "simulate_batch",

@@ -232,10 +232,15 @@ class Simulator:
         integrator: str = "euler",
         current: ArrayLike | dict[str, Any] | Any | None = None,
         allocator: ThrusterAllocator | None = None,
+        faults: Sequence[Any] | None = None,
+        tell_allocator: bool = True,
+        command_stage: str = "hold",
     ) -> Self:
         """``current``: None, a constant velocity (3,), a dict ``{"kind": "constant" |
         "sinusoid", ...}`` or an object with ``native_spec()`` (``uvms_osc.currents``).
-        ``allocator``: real actuators between the controller and the plant."""
+        ``allocator``: real actuators between the controller and the plant. ``faults``:
+        ``uvms_osc.ThrusterFault``s (``tell_allocator``: the allocator knows them).
+        ``command_stage``: ``"hold"``, ``"lag_inverse"`` or ``"lag_allocate"``."""
     def step(self) -> bool: ...
     def run(self, n_steps: int | None = None) -> int: ...
     def reset(self) -> None: ...

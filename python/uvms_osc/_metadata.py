@@ -60,6 +60,9 @@ def run_metadata(
     simulator: str | None = None,
     current=None,
     allocator=None,
+    faults=None,
+    tell_allocator=True,
+    command_stage="hold",
 ) -> dict:
     """The settings of one closed-loop run, as stored in ``SimulationResult.metadata``.
 
@@ -69,7 +72,8 @@ def run_metadata(
     them), ``controller`` and ``plant`` (qualified class names), ``simulator`` (only when
     given), ``current`` (the sea current as plain data, ``None`` in still water),
     ``package_version`` and ``git_commit``; ``actuators`` (:func:`actuator_metadata`)
-    with an ``allocator``, and ``rank_transition`` / ``transition_widths`` when the
+    with an ``allocator`` (with its ``command_stage``, and ``faults`` and ``tell_allocator``
+    when there are faults), and ``rank_transition`` / ``transition_widths`` when the
     controller's transition is not the default ``"hard"``.
     """
     meta = {
@@ -90,6 +94,12 @@ def run_metadata(
     meta["current"] = current
     if allocator is not None:
         meta["actuators"] = actuator_metadata(allocator, plant)
+        meta["actuators"]["command_stage"] = command_stage
+        if faults:
+            meta["actuators"]["faults"] = [
+                f.native_spec() if hasattr(f, "native_spec") else repr(f) for f in faults
+            ]
+            meta["actuators"]["tell_allocator"] = bool(tell_allocator)
     if getattr(controller, "rank_transition", "hard") != "hard":
         meta["rank_transition"] = controller.rank_transition
         meta["transition_widths"] = list(controller.transition_widths)
@@ -111,6 +121,7 @@ def actuator_metadata(allocator, plant) -> dict:
         "allocator": repr(allocator),
         "weights": [float(w) for w in allocator.weights],
         "regularization": float(allocator.regularization),
+        "priority": getattr(allocator, "priority", "flat"),
         "plant_lower": finite(lower),
         "plant_upper": finite(upper),
         "plant_time_constants": [float(x) for x in plant.actuator_time_constants],

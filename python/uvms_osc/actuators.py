@@ -25,7 +25,17 @@ import numpy as np
 
 from ._core import ThrusterAllocator
 
-__all__ = ["ThrusterAllocator", "Allocation", "ActuatorLag"]
+__all__ = ["ThrusterAllocator", "Allocation", "ActuatorLag", "ThrusterFault", "COMMAND_STAGES", "FAULT_KINDS"]
+
+#: What a loop sends to the lagged actuators given the allocation ``u``: ``"hold"`` the
+#: allocation itself; ``"lag_inverse"`` the command that makes the lag's exact discrete model
+#: deliver ``u`` in one step, ``c = u_est + (u - u_est) / (1 - exp(-dt/T))`` clipped to the
+#: limits (``u_est``: the controller's copy of the lag state); ``"lag_allocate"`` the same
+#: inversion, with the allocation solved within the thrust the lag can deliver this step,
+#: ``[u_est + g (lower - u_est), u_est + g (upper - u_est)]``.
+COMMAND_STAGES = ("hold", "lag_inverse", "lag_allocate")
+#: ``ThrusterFault.kind``.
+FAULT_KINDS = ("dead", "stuck", "weak")
 
 
 @dataclass
@@ -55,6 +65,82 @@ class Allocation:
     iterations: int
     converged: bool
     level_costs: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class ThrusterFault:
+    """A thruster fault from time ``t`` (s) on, for the ``faults=`` of the loops.
+
+    ``thruster`` is the index among the model's thrusters; ``kind`` is ``"dead"`` (its limits
+    become 0), ``"stuck"`` (it delivers ``value`` N whatever it is commanded; ``value`` within
+    its limits) or ``"weak"`` (its limits are scaled by ``value`` in [0, 1]). Whether the
+    allocator knows of it is the loop's ``tell_allocator`` option.
+    """
+
+    thruster: int
+    t: float
+    kind: str = "dead"
+    value: float = 0.0
+
+    def __post_init__(self):
+        if (
+            isinstance(self.thruster, bool)
+            or not isinstance(self.thruster, int | np.integer)
+            or self.thruster < 0
+        ):
+            raise ValueError(f"ThrusterFault.thruster: expected a thruster index >= 0, got {self.thruster!r}")
+        if self.kind not in FAULT_KINDS:
+            raise ValueError(f"ThrusterFault.kind: expected one of {FAULT_KINDS}, got {self.kind!r}")
+        t, v = float(self.t), float(self.value)
+        if not (math.isfinite(t) and t >= 0.0):
+            raise ValueError(f"ThrusterFault.t: expected a finite time >= 0 s, got {self.t!r}")
+        if self.kind == "weak" and not 0.0 <= v <= 1.0:
+            raise ValueError(
+                f"ThrusterFault.value: a weak thruster's scale must lie in [0, 1], got {self.value!r}"
+            )
+        if not math.isfinite(v):
+            raise ValueError(f"ThrusterFault.value: expected a finite number, got {self.value!r}")
+        object.__setattr__(self, "thruster", int(self.thruster))
+        object.__setattr__(self, "t", t)
+        object.__setattr__(self, "value", v)
+
+    def native_spec(self) -> dict:
+        return {"thruster": self.thruster, "t": self.t, "kind": self.kind, "value": self.value}
+
+    @classmethod
+    def parse(cls, text: str) -> ThrusterFault:
+        """``"3@20"`` (thruster 3 dead from t = 20 s), ``"3@20:stuck=10"``, ``"3@20:weak=0.5"``."""
+        try:
+            head, _, tail = text.partition(":")
+            j, t = head.split("@")
+            kind, value = "dead", 0.0
+            if tail:
+                kind, _, v = tail.partition("=")
+                value = float(v) if v else 0.0
+            return cls(int(j), float(t), kind, value)
+        except ValueError as e:
+            raise ValueError(f"fault {text!r}: expected THRUSTER@T[:dead|stuck=N|weak=S] ({e})") from e
+
+    def limits(self, lower: float, upper: float) -> tuple[float, float]:
+        """The thruster's limits under this fault, from its nominal ``(lower, upper)``."""
+        if self.kind == "dead":
+            z = min(max(0.0, lower), upper)
+            return z, z
+        if self.kind == "stuck":
+            return self.value, self.value
+        return lower * self.value, upper * self.value
+
+
+def faulted_limits(faults, t: float, dt: float, lower, upper):
+    """The limits at time ``t`` under every fault whose time has come (later faults of one
+    thruster override earlier ones), and whether any fault acts. As rust/actuators/faults.rs."""
+    lo, hi = np.array(lower, dtype=float), np.array(upper, dtype=float)
+    any_active = False
+    for f in faults:
+        if t >= f.t - 1e-9 * dt:
+            any_active = True
+            lo[f.thruster], hi[f.thruster] = f.limits(float(lower[f.thruster]), float(upper[f.thruster]))
+    return lo, hi, any_active
 
 
 class ActuatorLag:

@@ -70,6 +70,18 @@ def _parser() -> argparse.ArgumentParser:
         "(the vehicle's thrust and joint-effort limits) and the thruster lag",
     )
     r.add_argument(
+        "--fault",
+        action="append",
+        default=[],
+        metavar="J@T[:KIND=V]",
+        help="with --actuators: thruster J fails at T s (dead; or :stuck=N, :weak=S); repeatable",
+    )
+    r.add_argument(
+        "--fault-untold",
+        action="store_true",
+        help="with --fault: the allocator is not told of the faults (keeps the nominal limits)",
+    )
+    r.add_argument(
         "--rank-transition",
         choices=("hard", "smooth"),
         default="hard",
@@ -248,8 +260,8 @@ def main(argv=None) -> int:
             if args.scenario == "bluerov2-alpha":
                 from .study_bluerov2_alpha import reproduce as reproduce_bluerov2_alpha
 
-                if args.actuators or args.rank_transition != "hard":
-                    raise ValueError("--actuators and --rank-transition: the Eelume study only")
+                if args.actuators or args.rank_transition != "hard" or args.fault:
+                    raise ValueError("--actuators, --fault and --rank-transition: the Eelume study only")
 
                 reproduce_bluerov2_alpha(
                     args.out,
@@ -264,8 +276,13 @@ def main(argv=None) -> int:
                     animate=args.animate,
                 )
                 return 0
+            from .actuators import ThrusterFault
             from .scenarios.eelume_study import STUDY_RANK_THRESHOLD
             from .study import reproduce
+
+            if args.fault and not args.actuators:
+                raise ValueError("--fault: needs --actuators")
+            faults = tuple(ThrusterFault.parse(f) for f in args.fault)
 
             reproduce(
                 args.out,
@@ -280,6 +297,8 @@ def main(argv=None) -> int:
                 jobs=args.jobs,
                 actuators=args.actuators,
                 rank_transition=args.rank_transition,
+                faults=faults,
+                tell_allocator=not args.fault_untold,
             )
             if args.animate:
                 _study_gifs(args.out, runs)

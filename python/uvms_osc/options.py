@@ -59,6 +59,17 @@ class RunOptions:
         water; :mod:`uvms_osc.currents`). The controller does not know it.
     allocator : uvms_osc.ThrusterAllocator or None
         Real actuators between the controller and the plant (None: ``tau`` is applied as is).
+        Its ``priority`` (``"flat"`` or ``"tasks"``) is the allocation's.
+    faults : tuple of uvms_osc.ThrusterFault
+        Thruster faults on the plant (dead, stuck or weak from a time on); needs an allocator.
+        A sequence (or dicts of ``ThrusterFault`` fields) is converted to a tuple.
+    tell_allocator : bool
+        Whether the allocator solves within the faulted limits from each fault's time (True)
+        or keeps allocating to the nominal ones (False).
+    command_stage : str
+        What is sent to the lagged actuators given the allocation,
+        :data:`uvms_osc.actuators.COMMAND_STAGES`: ``"hold"`` (the allocation itself, the
+        default), ``"lag_inverse"`` or ``"lag_allocate"`` (lag-aware).
     rank_threshold : float, sequence of float, or None
         For a loop that builds its own controller (the study engine, a ``simulate_batch``
         dict): the eigenvalue threshold(s) ``eps_i`` of eq. (12), in the task's inverse
@@ -80,6 +91,9 @@ class RunOptions:
     record: str = "control"
     current: Any = None
     allocator: Any = None
+    faults: tuple = ()
+    tell_allocator: bool = True
+    command_stage: str = "hold"
     rank_threshold: float | tuple[float, ...] | None = None
     rank_transition: str | None = None
     transition_width: float | tuple[float, ...] | None = None
@@ -113,6 +127,30 @@ class RunOptions:
                     f"got {c!r} s ({ratio:.6g} steps)"
                 )
             object.__setattr__(self, "control_dt", c)
+        from .actuators import COMMAND_STAGES, ThrusterFault
+
+        faults = self.faults
+        if faults is None:
+            faults = ()
+        if isinstance(faults, ThrusterFault | Mapping) or not hasattr(faults, "__iter__"):
+            raise TypeError(f"RunOptions.faults: expected a sequence of ThrusterFault, got {faults!r}")
+        converted = []
+        for i, f in enumerate(faults):
+            if isinstance(f, Mapping):
+                try:
+                    f = ThrusterFault(**dict(f))
+                except TypeError as e:
+                    raise TypeError(f"RunOptions.faults[{i}]: {e}") from e
+            if not isinstance(f, ThrusterFault):
+                raise TypeError(f"RunOptions.faults[{i}]: expected a ThrusterFault, got {f!r}")
+            converted.append(f)
+        object.__setattr__(self, "faults", tuple(converted))
+        if not isinstance(self.tell_allocator, bool):
+            raise TypeError(f"RunOptions.tell_allocator: expected a bool, got {self.tell_allocator!r}")
+        if self.command_stage not in COMMAND_STAGES:
+            raise ValueError(
+                f"RunOptions.command_stage: expected one of {COMMAND_STAGES}, got {self.command_stage!r}"
+            )
         if self.record not in RECORDS:
             raise ValueError(f"RunOptions.record: expected one of {RECORDS}, got {self.record!r}")
         if self.rank_transition not in (None, "hard", "smooth"):
@@ -198,6 +236,8 @@ class RunOptions:
                 continue
             if f.name == "current" and value is not None:
                 value = _plain_current(value)
+            if f.name == "faults":
+                value = [fault.native_spec() for fault in value]
             out[f.name] = list(value) if isinstance(value, tuple) else value
         return out
 

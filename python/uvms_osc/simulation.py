@@ -75,10 +75,13 @@ class SimulationResult:
     ``xi_final``/``zeta_final`` is the state after the last step. ``tasks`` holds one
     :class:`TaskRecord` per task. ``status`` is ``"ok"`` or says where the run stopped.
 
-    With actuators (``allocator=...``): ``u_command`` (K, n_actuators) the allocator's
-    commands, ``u_actual`` (K, n_actuators) what the lagged, clipped actuators delivered over
-    the step, ``allocation_residual`` (K, nv) ``A u_command - tau`` and ``tau_applied``
-    (K, nv) ``A u_actual``, the force the plant received; all ``None`` without.
+    With actuators (``allocator=...``): ``u_command`` (K, n_actuators) the commands sent to
+    the actuators (the allocation itself with the ``"hold"`` command stage), ``u_actual``
+    (K, n_actuators) what the lagged, clipped actuators delivered over the step,
+    ``allocation_residual`` (K, nv) ``A u - tau`` of the allocation ``u``, ``tau_applied``
+    (K, nv) ``A u_actual``, the force the plant received, and ``allocation_miss`` (K, r)
+    each task's acceleration miss ``|J_i M^-1 (A u - tau)|`` (native loop, or a Rust
+    controller in ``simulate``); all ``None`` without.
     """
 
     t: np.ndarray
@@ -94,6 +97,7 @@ class SimulationResult:
     u_actual: np.ndarray | None = None
     allocation_residual: np.ndarray | None = None
     tau_applied: np.ndarray | None = None
+    allocation_miss: np.ndarray | None = None
 
     def task(self, key) -> TaskRecord:
         """A task record by index or by name."""
@@ -234,7 +238,7 @@ class SimulationResult:
         )
 
 
-_ACTUATOR_ARRAYS = ("u_command", "u_actual", "allocation_residual", "tau_applied")
+_ACTUATOR_ARRAYS = ("u_command", "u_actual", "allocation_residual", "tau_applied", "allocation_miss")
 
 
 def _jsonable(x):
@@ -359,6 +363,9 @@ def simulate(
     progress=None,
     current=None,
     allocator=None,
+    faults=None,
+    tell_allocator=True,
+    command_stage="hold",
 ) -> SimulationResult:
     """Simulate the closed loop for ``round(t_final / dt)`` steps.
 
@@ -382,6 +389,14 @@ def simulate(
     allocator : optional :class:`~uvms_osc.ThrusterAllocator` (on the controller's model):
         real actuators between the controller and the plant, with the plant's actuator lags
         and limits (step 4 of the module docstring). ``None`` applies ``tau`` directly.
+        With ``allocator.priority == "tasks"`` the controller must be the Rust one (its
+        output carries the task Jacobians and ``M^-1`` the allocation needs).
+    faults : optional sequence of :class:`~uvms_osc.ThrusterFault` (needs an allocator): from
+        each fault's time the plant's thruster is dead, stuck or weak.
+    tell_allocator : whether the allocator solves within the faulted limits (True) or keeps
+        allocating to the nominal ones (False).
+    command_stage : what is sent to the lagged actuators, one of
+        :data:`uvms_osc.actuators.COMMAND_STAGES` (``"hold"``: the allocation itself).
     """
     if integrator not in integrators.INTEGRATORS:
         raise ValueError(f"integrator: expected one of {integrators.INTEGRATORS}, got {integrator!r}")
@@ -408,15 +423,25 @@ def simulate(
     t_arr = np.arange(K) * dt
 
     lag = None
+    faults = list(faults or ())
+    if allocator is None and (faults or command_stage != "hold"):
+        raise ValueError("faults and command_stage need actuators (an allocator)")
     if allocator is not None:
-        from .actuators import ActuatorLag
+        from .actuators import COMMAND_STAGES, ActuatorLag
 
         na = int(allocator.n_actuators)
         if int(plant.n_actuators) != na:
             raise ValueError(f"allocator: has {na} actuators, the plant {plant.n_actuators}")
+        if command_stage not in COMMAND_STAGES:
+            raise ValueError(f"command_stage: expected one of {COMMAND_STAGES}, got {command_stage!r}")
         lag = ActuatorLag(plant, dt)
+        stage = _CommandStage(allocator, lag, faults, bool(tell_allocator), command_stage, dt)
+        with_levels = isinstance(controller, _core.TaskPriorityController)
+        if allocator.priority == "tasks" and not with_levels:
+            raise ValueError('allocator: priority="tasks" needs the Rust TaskPriorityController')
         U_CMD, U_ACT = np.empty((K, na)), np.empty((K, na))
         RES, TAU_APP = np.empty((K, nv)), np.empty((K, nv))
+        MISS = np.full((K, len(tasks)), np.nan)
 
     ref0 = [evaluate(r, 0.0) for r in refs]
     dims = [int(task.dim) for task in tasks]
@@ -521,7 +546,12 @@ def simulate(
         ROWS[k] = recorded  # the state, tau and every task's numbers at the start of the step
         held = False
         if lag is not None and finite:
-            alloc = allocator.allocate(xi, tau)
+            if with_levels:
+                f = out._factors
+                alloc = stage.allocate(t, xi, tau, f.jacobians(), f.mass_inverse())
+                MISS[k] = np.sqrt(alloc.level_costs[: len(tasks)])
+            else:
+                alloc = stage.allocate(t, xi, tau, None, None)
             held = saturated_allocation(alloc, tau)
         if need_bases:
             bases = out.controllable_bases
@@ -547,9 +577,10 @@ def simulate(
             break
         tau_plant = tau
         if lag is not None:
-            u_actual = lag.update(alloc.u)
+            command = stage.command(alloc.u)
+            u_actual = lag.update(command)
             tau_plant = np.asarray(plant.actuation_matrix(xi), dtype=float) @ u_actual
-            U_CMD[k], U_ACT[k], RES[k], TAU_APP[k] = alloc.u, u_actual, alloc.residual, tau_plant
+            U_CMD[k], U_ACT[k], RES[k], TAU_APP[k] = command, u_actual, alloc.residual, tau_plant
         flow = None if current is None else np.array(current(t), dtype=float)
         if plant_step is not None:
             if flow is None:
@@ -571,6 +602,8 @@ def simulate(
     actuator_arrays = {}
     if lag is not None:
         actuator_arrays = dict(u_command=U_CMD, u_actual=U_ACT, allocation_residual=RES, tau_applied=TAU_APP)
+        if with_levels:
+            actuator_arrays["allocation_miss"] = MISS
     if k_done < K:  # truncated run
         t_arr = t_arr[:k_done]
         actuator_arrays = {name: a[:k_done] for name, a in actuator_arrays.items()}
@@ -612,6 +645,9 @@ def simulate(
         if current is None
         else (current.native_spec() if hasattr(current, "native_spec") else repr(current)),
         allocator=allocator,
+        faults=faults,
+        tell_allocator=tell_allocator,
+        command_stage=command_stage,
     )
     return SimulationResult(
         t=t_arr,
@@ -625,6 +661,79 @@ def simulate(
         status=status,
         **actuator_arrays,
     )
+
+
+class _CommandStage:
+    """The actuation part of a step in ``simulate``, as rust/sim/simulator.rs's ``Actuation``:
+    the faults (plant limits; the allocator's known limits if told), the allocation bounds
+    (the lag-reachable thrust with ``"lag_allocate"``), and the command sent to the lag."""
+
+    def __init__(self, allocator, lag, faults, tell, stage, dt):
+        from .actuators import ActuatorLag
+
+        lower, upper = (np.asarray(x, dtype=float) for x in allocator.limits)
+        self.allocator, self.lag, self.faults, self.tell, self.stage, self.dt = (
+            allocator,
+            lag,
+            faults,
+            tell,
+            stage,
+            dt,
+        )
+        for i, f in enumerate(faults):
+            if not 0 <= f.thruster < int(allocator.model.n_thrusters):
+                raise ValueError(f"faults[{i}].thruster: {f.thruster} is not a thruster index")
+            lo, hi = lag.lower[f.thruster], lag.upper[f.thruster]
+            if f.kind == "stuck" and not lo <= f.value <= hi:
+                raise ValueError(
+                    f"faults[{i}].value: a stuck thrust must lie within the limits "
+                    f"[{lo}, {hi}], got {f.value}"
+                )
+        self.lower0, self.upper0 = lower, upper
+        self.plant_lower0, self.plant_upper0 = lag.lower.copy(), lag.upper.copy()
+        self.known = (lower.copy(), upper.copy())
+        est = ActuatorLag(allocator.model, dt)
+        self.gain = est.gain
+        self.u_est = est.u.copy()
+        self.n_active = 0
+
+    def allocate(self, t, xi, tau, jacobians, mass_inverse):
+        if self.faults:
+            from .actuators import faulted_limits
+
+            n_active = sum(t >= f.t - 1e-9 * self.dt for f in self.faults)
+            if n_active != self.n_active:
+                self.n_active = n_active
+                lo, hi, _ = faulted_limits(self.faults, t, self.dt, self.plant_lower0, self.plant_upper0)
+                self.lag.lower, self.lag.upper = lo, hi
+                if self.tell:
+                    self.known = (lo.copy(), hi.copy())
+        lo, hi = self.known
+        self.u_est = np.minimum(np.maximum(self.u_est, lo), hi)
+        if self.stage == "lag_allocate":
+            g, u = self.gain, self.u_est
+            rate = g < 1.0
+            blo = np.where(rate, np.maximum(u + g * (lo - u), lo), lo)
+            bhi = np.where(rate, np.minimum(u + g * (hi - u), hi), hi)
+        else:
+            blo, bhi = lo, hi
+        if jacobians is None:
+            return self.allocator.allocate(xi, tau, limits=(blo, bhi))
+        return self.allocator.allocate(
+            xi, tau, jacobians=jacobians, mass_inverse=mass_inverse, limits=(blo, bhi)
+        )
+
+    def command(self, u):
+        lo, hi = self.known
+        g, est = self.gain, self.u_est
+        if self.stage == "hold":
+            c = np.asarray(u, dtype=float)
+        else:
+            inv = est + (u - est) / g
+            c = np.where(g >= 1.0, u, np.minimum(np.maximum(inv, lo), hi))
+        nxt = np.where(g >= 1.0, c, est + g * (c - est))
+        self.u_est = np.minimum(np.maximum(nxt, lo), hi)
+        return c
 
 
 #: Relative size of the allocation residual above which a saturated allocation holds the

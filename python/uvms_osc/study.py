@@ -49,6 +49,7 @@ import numpy as np
 from . import eelume
 from ._core import Model, Simulator, TaskPriorityController
 from ._metadata import git_commit, package_version
+from .actuated_variants import task_miss_summary
 from .quaternion import attitude_angle
 from .scenarios.eelume_study import (
     STUDY_ALLOCATION_REGULARIZATION,
@@ -124,17 +125,21 @@ def _native_simulator(plant, controller):
     return None
 
 
-def run_loop(plant, controller, sc, law, integrator, native, diagnostics_every, allocator=None):
+def run_loop(
+    plant, controller, sc, law, integrator, native, diagnostics_every, allocator=None, actuation=None
+):
     """Run one scenario ``sc`` (its tasks, laws, references, initial state and horizon) with
     ``law``: natively (``uvms_osc.Simulator``) when the plant and the controller are Rust
     objects and ``native`` is not False, else through ``uvms_osc.simulate``. ``native=True``
     insists on the native loop. Diagnostics of eqs. (21)-(22) every ``diagnostics_every``
-    steps (0: off); ``metadata["loop"]`` says which loop ran. Shared by every study."""
+    steps (0: off); ``metadata["loop"]`` says which loop ran. Shared by every study.
+    ``actuation``: further keyword arguments of the loops for the actuators (``faults``,
+    ``tell_allocator``, ``command_stage``)."""
     simulator = _native_simulator(plant, controller)
     if native and simulator is None:
         raise RuntimeError("native=True needs a Rust plant and a Rust controller")
     if simulator is not None and native is not False:
-        extra = {} if allocator is None else {"allocator": allocator}
+        extra = {} if allocator is None else {"allocator": allocator, **(actuation or {})}
         sim = simulator(
             plant,
             controller,
@@ -168,6 +173,7 @@ def run_loop(plant, controller, sc, law, integrator, native, diagnostics_every, 
             tasks=sc.tasks,
             diagnostics=diagnostics_every,
             allocator=allocator,
+            **(actuation or {}),
         )
         res.metadata["loop"] = "uvms_osc.simulate (Python)"
     return res
@@ -189,6 +195,8 @@ def run_study_case(
     actuators: bool = False,
     rank_transition: str = "hard",
     transition_width=STUDY_TRANSITION_WIDTHS,
+    priority: str = "flat",
+    actuation=None,
 ) -> SimulationResult:
     """One run: the nominal-model controller with ``law`` on the plant with ``plant_params``.
 
@@ -202,6 +210,8 @@ def run_study_case(
     ``STUDY_ALLOCATION_REGULARIZATION``) and pass it through the plant's thruster lag and
     limits; the disturbance diagnostics are then off (they assume the plant gets ``tau``).
     ``rank_transition``, ``transition_width``: as in the controller (``"hard"`` is the paper's).
+    ``priority``: the allocator's (``"flat"`` or ``"tasks"``); ``actuation``: the loops'
+    ``faults``, ``tell_allocator`` and ``command_stage`` (:mod:`uvms_osc.actuated_variants`).
     """
     name, mf, cf = resolve_backend(backend)
     mf = model_factory or mf
@@ -227,9 +237,11 @@ def run_study_case(
     if actuators:
         from .actuators import ThrusterAllocator
 
-        allocator = ThrusterAllocator(estimate, regularization=STUDY_ALLOCATION_REGULARIZATION)
+        allocator = ThrusterAllocator(
+            estimate, regularization=STUDY_ALLOCATION_REGULARIZATION, priority=priority
+        )
         diagnostics_every = 0
-    res = run_loop(plant, controller, sc, law, integrator, native, diagnostics_every, allocator)
+    res = run_loop(plant, controller, sc, law, integrator, native, diagnostics_every, allocator, actuation)
     res.metadata.update(
         {
             "law": law,
@@ -244,11 +256,16 @@ def run_study_case(
 
 
 def _run_named(args):
+    from .actuated_variants import variant_settings
+
     run, kwargs = args
     kwargs = dict(kwargs)
-    if run in ACTUATED_RUNS:
-        law, params = ACTUATED_RUNS[run]
-        kwargs["actuators"] = True
+    faults, tell = kwargs.pop("faults", ()), kwargs.pop("tell_allocator", True)
+    variant = variant_settings(run, faults, tell)
+    if variant is not None:
+        law, extra = variant
+        params = "PERTURBED"
+        kwargs.update(extra)
     elif run in HARD_RUNS:
         law, params = HARD_RUNS[run]
         kwargs["rank_transition"] = "hard"
@@ -425,6 +442,9 @@ def actuator_summary(res: SimulationResult) -> dict:
         "limits": {"thrust_N": [float(lower[0]), float(upper[0])] if nt else None},
         "limits_respected": within,
         "max_applied_tau_jump": max_tau_jump(res.tau_applied),
+        "task_miss": task_miss_summary(res),
+        "priority": meta.get("priority", "flat"),
+        "command_stage": meta.get("command_stage", "hold"),
     }
 
 
@@ -484,23 +504,31 @@ def reproduce(
     actuators: bool = False,
     rank_transition: str = "hard",
     transition_width=STUDY_TRANSITION_WIDTHS,
+    faults=(),
+    tell_allocator: bool = True,
 ) -> dict:
     """Run the study and write ``summary.json``, the run files and the figures to ``out_dir``.
 
     ``jobs > 1`` runs the cases in parallel processes (not with custom factories).
     ``actuators`` adds the runs ``pd_actuated``, ``gsta_actuated`` (for the laws among
     ``runs``); ``rank_transition="smooth"`` runs everything with smooth rank transitions and
-    adds ``pd_hard``, ``gsta_hard`` for comparison (module docstring). Returns the summary
-    dict.
+    adds ``pd_hard``, ``gsta_hard`` for comparison (module docstring). With ``actuators``
+    the variants ``*_actuated_prioritized``, ``*_actuated_lag_aware`` and
+    ``*_actuated_prioritized_lag_aware`` run too (:mod:`uvms_osc.actuated_variants`), and
+    ``summary["actuated_comparison"]`` tabulates them; ``faults`` (``ThrusterFault``s, the
+    allocator told unless ``tell_allocator=False``) apply to every actuated run. Returns the
+    summary dict.
     """
     if rank_transition not in ("hard", "smooth"):
         raise ValueError(f"rank_transition: expected 'hard' or 'smooth', got {rank_transition!r}")
     runs = tuple(runs)
     laws = {RUNS[r][0] for r in runs if r in RUNS}
-    if actuators:  # the actuated twin of every law in the selection
-        runs += tuple(
-            f"{law}_actuated" for law in ("pd", "gsta") if law in laws and f"{law}_actuated" not in runs
-        )
+    if actuators:  # the actuated variants of every law in the selection
+        from .actuated_variants import variant_runs
+
+        runs += tuple(r for r in variant_runs(tuple(x for x in ("pd", "gsta") if x in laws)) if r not in runs)
+    if faults and not actuators:
+        raise ValueError("faults: need actuators=True")
     if rank_transition == "smooth":
         runs += tuple(f"{law}_hard" for law in ("pd", "gsta") if law in runs and f"{law}_hard" not in runs)
     os.makedirs(os.path.join(out_dir, "runs"), exist_ok=True)
@@ -517,7 +545,11 @@ def reproduce(
     )
     if rank_transition != "hard":
         kwargs.update(rank_transition=rank_transition, transition_width=transition_width)
-    known = {**RUNS, **ACTUATED_RUNS, **HARD_RUNS}
+    if faults:
+        kwargs.update(faults=tuple(faults), tell_allocator=tell_allocator)
+    from .actuated_variants import variant_runs
+
+    known = {**RUNS, **ACTUATED_RUNS, **HARD_RUNS, **variant_runs()}
     for r in runs:
         if r not in known:
             raise ValueError(f"runs: unknown run {r!r}; expected some of {list(known)}")
@@ -557,7 +589,13 @@ def reproduce(
             "thruster_time_constant_s": eelume.ASSUMED_LIMITS.time_constant,
             "joint_effort_Nm": eelume.ASSUMED_LIMITS.joint_effort,
             "thruster_layout": "open_simulator",
+            "variants": "uvms_osc.actuated_variants.VARIANTS: *_prioritized allocate task by task "
+            "(lexicographic), *_lag_aware allocate within the lag-reachable thrust and command "
+            "through the lag's exact inverse",
         }
+        if faults:
+            summary["actuators"]["faults"] = [f.native_spec() for f in faults]
+            summary["actuators"]["tell_allocator"] = bool(tell_allocator)
     if rank_transition != "hard":
         summary["rank_transition"] = rank_transition
         summary["transition_widths"] = list(np.broadcast_to(np.asarray(transition_width, float), (3,)))
@@ -571,6 +609,10 @@ def reproduce(
             for law in ("pd", "gsta")
             if law in results and f"{law}_hard" in results
         }
+    if actuators:
+        from .actuated_variants import comparison_table
+
+        summary["actuated_comparison"] = comparison_table(summary["runs"])
     # the two headline controllers, by their names in the brief
     for law in ("pd", "gsta"):
         if law in summary["runs"]:
@@ -581,8 +623,16 @@ def reproduce(
         from . import plotting
 
         summary["figures"] = plotting.study_figures(results, out_dir)
+        if actuators:
+            from .actuated_variants import figures as variant_figures
+
+            summary["figures"] += variant_figures(results, out_dir)
     if verbose:
         print(format_summary(summary), flush=True)
+        if actuators:
+            from .actuated_variants import format_table
+
+            print(format_table(summary["actuated_comparison"]), flush=True)
     return summary
 
 

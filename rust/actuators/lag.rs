@@ -50,3 +50,42 @@ impl ActuatorLag {
         }
     }
 }
+
+/// What the controller sends to the lagged actuators, given the allocation `u`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CommandStage {
+    /// Command the allocation itself (held over the step); the lag delivers it late.
+    Hold,
+    /// Invert the lag's exact discrete model: command `c = u_est + (u - u_est) / gain`, clipped
+    /// to the limits, so that the delivered thrust reaches `u` in one step where the limits
+    /// allow (`u_est` is the controller's copy of the lag state).
+    LagInverse,
+    /// As `LagInverse`, and allocate within the thrust the lag can deliver this step,
+    /// `[u_est + gain (lower - u_est), u_est + gain (upper - u_est)]`, so that the allocation
+    /// itself resolves the rate limit (in priority order with `priority = "tasks"`).
+    LagAllocate,
+}
+
+impl std::str::FromStr for CommandStage {
+    type Err = crate::error::Error;
+    fn from_str(s: &str) -> crate::error::Result<CommandStage> {
+        match s {
+            "hold" => Ok(CommandStage::Hold),
+            "lag_inverse" => Ok(CommandStage::LagInverse),
+            "lag_allocate" => Ok(CommandStage::LagAllocate),
+            other => Err(crate::error::Error::Input(format!(
+                "command_stage: expected \"hold\", \"lag_inverse\" or \"lag_allocate\", got {other:?}"
+            ))),
+        }
+    }
+}
+
+impl CommandStage {
+    pub fn name(self) -> &'static str {
+        match self {
+            CommandStage::Hold => "hold",
+            CommandStage::LagInverse => "lag_inverse",
+            CommandStage::LagAllocate => "lag_allocate",
+        }
+    }
+}

@@ -5,6 +5,7 @@ use super::convert::{count_arg, native, to_pyerr, vec_arg};
 use super::current::{current_arg, current_dict};
 use super::model::PyModel;
 use super::py_modules;
+use crate::actuators::{CommandStage, FaultKind, ThrusterFault};
 use crate::algorithms::Integrator;
 use crate::sim::SimState;
 use numpy::ndarray::{Array1, Array2, Array3};
@@ -41,7 +42,10 @@ impl PySimulator {
     /// With `allocator=ThrusterAllocator(...)`, `tau` goes through the allocation, the plant's
     /// thruster lag and limits, and the plant gets `A u_actual` (as in `uvms_osc.simulate`).
     #[new]
-    #[pyo3(signature = (plant, controller, task_laws, references, xi0, zeta0, t_final, dt, integrator = "euler", current = None, allocator = None))]
+    /// `faults`: `uvms_osc.ThrusterFault`s on the plant's thrusters (`tell_allocator`: the
+    /// allocator solves within the faulted limits from each fault's time on). `command_stage`:
+    /// `"hold"`, `"lag_inverse"` or `"lag_allocate"` (`uvms_osc.actuators.COMMAND_STAGES`).
+    #[pyo3(signature = (plant, controller, task_laws, references, xi0, zeta0, t_final, dt, integrator = "euler", current = None, allocator = None, faults = None, tell_allocator = true, command_stage = "hold"))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -56,8 +60,14 @@ impl PySimulator {
         integrator: &str,
         current: Option<&Bound<'_, PyAny>>,
         allocator: Option<Bound<'_, super::actuators::PyAllocator>>,
+        faults: Option<&Bound<'_, PyAny>>,
+        tell_allocator: bool,
+        command_stage: &str,
     ) -> PyResult<Self> {
         let current = current_arg(current)?;
+        let stage: CommandStage = command_stage.parse().map_err(to_pyerr)?;
+        let faults_py = faults.filter(|f| !f.is_none()).cloned();
+        let faults = fault_list(faults)?;
         if !(dt.is_finite() && dt > 0.0) || !(t_final.is_finite() && t_final >= 0.0) {
             return Err(PyValueError::new_err("dt must be positive and t_final nonnegative, both finite"));
         }
@@ -110,6 +120,8 @@ impl PySimulator {
             }
             st = st.with_actuators(a.alloc.clone()).map_err(to_pyerr)?;
         }
+        st = st.with_faults(faults, tell_allocator).map_err(to_pyerr)?;
+        st = st.with_command_stage(stage).map_err(to_pyerr)?;
         let task_names = c
             .tasks
             .iter()
@@ -129,6 +141,11 @@ impl PySimulator {
         kw.set_item("simulator", "uvms_osc._core.Simulator")?;
         kw.set_item("current", current_dict(py, current.as_ref())?)?;
         kw.set_item("allocator", &allocator)?;
+        if let Some(f) = faults_py {
+            kw.set_item("faults", f)?;
+            kw.set_item("tell_allocator", tell_allocator)?;
+        }
+        kw.set_item("command_stage", stage.name())?;
         let meta = py_modules::run_metadata(py)?.call((), Some(&kw))?;
         Ok(PySimulator { state: Mutex::new(st), task_names, metadata: meta.unbind() })
     }
@@ -220,9 +237,45 @@ impl PySimulator {
             kw.set_item("u_actual", rows2(py, &r.u_actual, k, na))?;
             kw.set_item("allocation_residual", rows2(py, &r.residual, k, nv))?;
             kw.set_item("tau_applied", rows2(py, &r.tau_applied, k, nv))?;
+            kw.set_item("allocation_miss", rows2(py, &r.allocation_miss, k, st.ctrl.tasks.len()))?;
         }
         Ok(py_modules::simulation_result(py)?.call((), Some(&kw))?.unbind())
     }
+}
+
+/// `faults`: None or a sequence of objects with `thruster`, `t`, `kind` and `value`
+/// (`uvms_osc.ThrusterFault`).
+pub(crate) fn fault_list(faults: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<ThrusterFault>> {
+    let mut out = Vec::new();
+    let Some(fs) = faults.filter(|f| !f.is_none()) else { return Ok(out) };
+    for (i, f) in fs.try_iter()?.enumerate() {
+        let f = f?;
+        let get = |name: &str| {
+            f.getattr(name).map_err(|_| {
+                pyo3::exceptions::PyTypeError::new_err(format!(
+                    "faults[{i}]: expected a uvms_osc.ThrusterFault (no attribute {name:?})"
+                ))
+            })
+        };
+        let kind: String = get("kind")?.extract()?;
+        let kind = match kind.as_str() {
+            "dead" => FaultKind::Dead,
+            "stuck" => FaultKind::Stuck,
+            "weak" => FaultKind::Weak,
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "faults[{i}].kind: expected \"dead\", \"stuck\" or \"weak\", got {other:?}"
+                )))
+            }
+        };
+        out.push(ThrusterFault {
+            thruster: get("thruster")?.extract()?,
+            t: get("t")?.extract()?,
+            kind,
+            value: get("value")?.extract()?,
+        });
+    }
+    Ok(out)
 }
 
 /// Runs every simulator to the end of its horizon on `threads` rayon threads (all cores if

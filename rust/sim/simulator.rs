@@ -1,6 +1,6 @@
 //! `SimState`: everything one closed-loop run needs, preallocated; `step` allocates nothing.
 use super::{Law, Reference};
-use crate::actuators::{ActuatorLag, Allocator, AllocatorData};
+use crate::actuators::{apply_faults, ActuatorLag, Allocator, AllocatorData, CommandStage, ThrusterFault};
 use crate::algorithms::{actuation_matrix, forward_kinematics, step_in as integrate, Integrator};
 use crate::control::{small, Controller, ControllerData, Projectors, TaskKind};
 use crate::data::Data;
@@ -33,6 +33,9 @@ pub struct Recording {
     pub u_actual: Vec<f64>,
     pub residual: Vec<f64>,
     pub tau_applied: Vec<f64>,
+    /// With actuators (r per row): each task's acceleration miss `|J_i M^-1 (A u - tau)|` of
+    /// the allocation (the square roots of the allocator's level costs).
+    pub allocation_miss: Vec<f64>,
 }
 
 /// The actuator chain of the loop: allocation on the controller's model, then the plant's
@@ -45,6 +48,23 @@ pub struct Actuation {
     /// `A(xi)` of the plant, nv x n_actuators, and the force it receives.
     pub A_plant: DMatrix<f64>,
     pub tau_applied: DVector<f64>,
+    /// Thruster faults, which of them act, and whether the allocator is told of them.
+    pub faults: Vec<ThrusterFault>,
+    pub fault_active: Vec<bool>,
+    pub tell_allocator: bool,
+    /// What is sent to the actuators given the allocation ([`CommandStage`]).
+    pub stage: CommandStage,
+    /// The command sent (n_actuators), the controller's copy of the lag state (its model's
+    /// lag gains), and the bounds the allocator knows (nominal, or after the faults it is told).
+    pub command: Vec<f64>,
+    pub u_est: Vec<f64>,
+    pub gain_est: Vec<f64>,
+    pub known_lower: Vec<f64>,
+    pub known_upper: Vec<f64>,
+    plant_lower0: Vec<f64>,
+    plant_upper0: Vec<f64>,
+    bound_lower: Vec<f64>,
+    bound_upper: Vec<f64>,
 }
 
 /// Relative allocation residual above which a saturated allocation holds the integrators
@@ -52,6 +72,67 @@ pub struct Actuation {
 pub const SATURATION_TOL: f64 = crate::actuators::allocator::REALIZED_TOL;
 
 impl Actuation {
+    /// Faults whose time has come change the plant's limits (the lag's clip) and, if the
+    /// allocator is told, the bounds it knows.
+    pub fn apply_faults(&mut self, t: f64, dt: f64) {
+        if self.faults.is_empty() {
+            return;
+        }
+        let (lo0, hi0) = (&self.plant_lower0, &self.plant_upper0);
+        let mut active = std::mem::take(&mut self.fault_active);
+        let changed = apply_faults(
+            &self.faults,
+            &mut active,
+            t,
+            dt,
+            lo0,
+            hi0,
+            &mut self.lag.lower,
+            &mut self.lag.upper,
+        );
+        if changed && self.tell_allocator {
+            self.known_lower.copy_from_slice(&self.lag.lower);
+            self.known_upper.copy_from_slice(&self.lag.upper);
+        }
+        self.fault_active = active;
+    }
+
+    /// The bounds of this step's allocation: the known limits, or (lag-aware allocation) the
+    /// thrust the lag can deliver this step from the controller's copy of its state.
+    pub fn allocation_bounds(&mut self) {
+        for j in 0..self.u_est.len() {
+            let (lo, hi) = (self.known_lower[j], self.known_upper[j]);
+            let u = self.u_est[j].max(lo).min(hi);
+            self.u_est[j] = u;
+            let g = self.gain_est[j];
+            if self.stage == CommandStage::LagAllocate && g < 1.0 {
+                self.bound_lower[j] = (u + g * (lo - u)).max(lo);
+                self.bound_upper[j] = (u + g * (hi - u)).min(hi);
+            } else {
+                self.bound_lower[j] = lo;
+                self.bound_upper[j] = hi;
+            }
+        }
+        self.ad.set_limits(&self.bound_lower, &self.bound_upper);
+    }
+
+    /// The command for the allocation `ad.u`, and the controller's lag copy advanced by it.
+    pub fn command_stage(&mut self) {
+        for j in 0..self.command.len() {
+            let (lo, hi) = (self.known_lower[j], self.known_upper[j]);
+            let (u, g) = (self.u_est[j], self.gain_est[j]);
+            let target = self.ad.u[j];
+            let c = match self.stage {
+                CommandStage::Hold => target,
+                _ if g >= 1.0 => target,
+                _ => (u + (target - u) / g).max(lo).min(hi),
+            };
+            self.command[j] = c;
+            let next = if g >= 1.0 { c } else { u + g * (c - u) };
+            self.u_est[j] = next.max(lo).min(hi);
+        }
+    }
+
     /// The allocation hit a limit and could not realize `tau`:
     /// `|A u - tau|_inf > SATURATION_TOL max(1, |tau|_inf)` with some actuator saturated.
     pub fn saturated_allocation(&self, tau: &[f64]) -> bool {
@@ -235,6 +316,7 @@ impl SimState {
             u_actual: vec![],
             residual: vec![],
             tau_applied: vec![],
+            allocation_miss: vec![],
         };
         let cd = ctrl.data(&estimate);
         Ok(SimState {
@@ -286,19 +368,75 @@ impl SimState {
         self.rec.u_actual = vec![0.0; n * na];
         self.rec.residual = vec![0.0; n * nv];
         self.rec.tau_applied = vec![0.0; n * nv];
+        self.rec.allocation_miss = vec![0.0; n * self.ctrl.tasks.len()];
+        let lag = ActuatorLag::new(&self.plant, self.dt);
+        let est_lag = ActuatorLag::new(&self.estimate, self.dt);
         self.actuation = Some(Actuation {
-            ad: allocator.data(&self.estimate),
+            ad: allocator.data_tasks(&self.estimate, &self.ctrl.dims),
+            known_lower: allocator.lower.clone(),
+            known_upper: allocator.upper.clone(),
+            bound_lower: allocator.lower.clone(),
+            bound_upper: allocator.upper.clone(),
             alloc: allocator,
-            lag: ActuatorLag::new(&self.plant, self.dt),
+            plant_lower0: lag.lower.clone(),
+            plant_upper0: lag.upper.clone(),
+            u_est: est_lag.u.clone(),
+            gain_est: est_lag.gain,
+            lag,
             A_plant: DMatrix::zeros(nv, na),
             tau_applied: DVector::zeros(nv),
+            faults: vec![],
+            fault_active: vec![],
+            tell_allocator: true,
+            stage: CommandStage::Hold,
+            command: vec![0.0; na],
         });
+        Ok(self)
+    }
+
+    /// Thruster faults on the plant (after [`SimState::with_actuators`]); `tell_allocator`:
+    /// the allocator solves within the faulted limits from the fault's time on.
+    pub fn with_faults(mut self, faults: Vec<ThrusterFault>, tell_allocator: bool) -> Result<SimState> {
+        for (i, f) in faults.iter().enumerate() {
+            f.check(&self.plant, &format!("faults[{i}]"))?;
+        }
+        let Some(act) = &mut self.actuation else {
+            if faults.is_empty() {
+                return Ok(self);
+            }
+            return Err(Error::Input("faults: need actuators (an allocator)".into()));
+        };
+        act.fault_active = vec![false; faults.len()];
+        act.faults = faults;
+        act.tell_allocator = tell_allocator;
+        Ok(self)
+    }
+
+    /// The command stage between the allocation and the lagged actuators.
+    pub fn with_command_stage(mut self, stage: CommandStage) -> Result<SimState> {
+        match &mut self.actuation {
+            Some(act) => act.stage = stage,
+            None if stage == CommandStage::Hold => {}
+            None => return Err(Error::Input("command_stage: needs actuators (an allocator)".into())),
+        }
         Ok(self)
     }
 
     pub fn reset(&mut self) {
         if let Some(act) = &mut self.actuation {
+            act.lag.lower.copy_from_slice(&act.plant_lower0);
+            act.lag.upper.copy_from_slice(&act.plant_upper0);
             act.lag.reset();
+            act.known_lower.copy_from_slice(&act.alloc.lower);
+            act.known_upper.copy_from_slice(&act.alloc.upper);
+            for a in act.fault_active.iter_mut() {
+                *a = false;
+            }
+            let est_lag = &mut act.u_est;
+            for j in 0..est_lag.len() {
+                est_lag[j] = 0.0f64.max(act.known_lower[j]).min(act.known_upper[j]);
+            }
+            act.ad.reset();
         }
         self.xi.copy_from_slice(&self.xi0);
         self.zeta.copy_from_slice(&self.zeta0);
@@ -357,9 +495,21 @@ impl SimState {
         // the laws' integrators (conditional-integration anti-windup, as uvms_osc.simulate).
         let mut held = false;
         if let Some(act) = &mut self.actuation {
+            act.apply_faults(t, self.dt);
             if self.cd.tau.iter().all(|x| x.is_finite()) {
-                act.alloc.allocate(&self.estimate, &self.edata, &mut act.ad, self.cd.tau.as_slice());
-                held = act.saturated_allocation(self.cd.tau.as_slice());
+                act.allocation_bounds();
+                let (tau, cd) = (self.cd.tau.as_slice(), &self.cd);
+                act.alloc.allocate_tasks(
+                    &self.estimate,
+                    &self.edata,
+                    &mut act.ad,
+                    tau,
+                    &cd.Jt,
+                    &cd.task_row,
+                    &cd.Minv,
+                );
+                held = act.saturated_allocation(tau);
+                act.command_stage();
             }
         }
         for i in 0..self.laws.len() {
@@ -382,7 +532,7 @@ impl SimState {
         if let Some(act) = &mut self.actuation {
             // controller -> allocation (above; the estimate's kinematics at xi, from `prepare`)
             // -> actuator lag toward the command, clipped -> the plant gets A_plant(xi) u_actual.
-            act.lag.update(&act.ad.u);
+            act.lag.update(&act.command);
             if self.share_kinematics {
                 actuation_matrix(&self.plant, &self.edata, &mut act.A_plant);
             } else {
@@ -398,7 +548,11 @@ impl SimState {
                 act.tau_applied[r] = s;
             }
             let rec = &mut self.rec;
-            rec.u_command[k * na..(k + 1) * na].copy_from_slice(&act.ad.u);
+            rec.u_command[k * na..(k + 1) * na].copy_from_slice(&act.command);
+            let r = act.ad.level_costs.len().saturating_sub(1).min(self.ctrl.tasks.len());
+            for i in 0..r {
+                rec.allocation_miss[k * self.ctrl.tasks.len() + i] = act.ad.level_costs[i].sqrt();
+            }
             rec.u_actual[k * na..(k + 1) * na].copy_from_slice(&act.lag.u);
             rec.residual[k * nv..(k + 1) * nv].copy_from_slice(act.ad.residual.as_slice());
             rec.tau_applied[k * nv..(k + 1) * nv].copy_from_slice(act.tau_applied.as_slice());

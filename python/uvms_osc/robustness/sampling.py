@@ -1,7 +1,7 @@
 """Perturbed plants around a nominal model, drawn from a seed, always reproducibly.
 
 A *family* turns a nominal schema dict (api.md) into a perturbed one, at a ``scale`` of the
-model error, from its own random stream. Four are built in (:data:`FAMILIES`):
+model error, from its own random stream. Five are built in (:data:`FAMILIES`):
 
 - :class:`Table1` (``"table1"``, the Eelume): each coefficient ``c`` of the seed's Table 1
   gets ``c_nom * (c_pert / c_nom) ** (scale * u)``, ``u ~ U(-1, 1)`` drawn per coefficient.
@@ -17,6 +17,9 @@ model error, from its own random stream. Four are built in (:data:`FAMILIES`):
 - :class:`SpecPerturbation` (``"generic"``, any vehicle): per link, the added mass, the
   damping, the volume and the CoG vector are each multiplied by ``r ** (scale * u)``, with a
   ratio ``r`` per quantity (defaults 3, 3, 1.03 and 1.1).
+- :class:`ThrusterFaultFamily` (``"thruster_fault"``, a vehicle with thrusters): one random
+  thruster fails at a random time, weakened by ``scale`` (dead at ``scale >= 1``); the fault
+  goes to ``PlantSample.faults`` for a loop with actuators.
 
 Reproducibility: case ``c`` of a campaign with seed ``s`` has the seed
 :func:`case_seed` ``(s, c)``; each family draws from a stream spawned from that seed and
@@ -43,6 +46,7 @@ __all__ = [
     "Restoring",
     "Current",
     "SpecPerturbation",
+    "ThrusterFaultFamily",
     "FAMILIES",
     "PlantSample",
     "case_seed",
@@ -79,6 +83,9 @@ class PlantSample:
     spec: dict
     current: list | None = None
     factors: dict = field(default_factory=dict)
+    #: ``uvms_osc.ThrusterFault``s of the case (family ``"thruster_fault"``), for the loops'
+    #: ``faults=`` (with actuators).
+    faults: list = field(default_factory=list)
 
 
 @dataclass(frozen=True)
@@ -209,8 +216,44 @@ class SpecPerturbation:
             )
 
 
+@dataclass(frozen=True)
+class ThrusterFaultFamily:
+    """One thruster fails (needs actuators in the run): thruster ``j ~ U{0..n_thrusters-1}``
+    at ``t ~ U(t_min, t_max)``; ``scale`` is the severity, the thruster keeps a fraction
+    ``1 - scale`` of its limits (``"weak"``), and at ``scale >= 1`` it is dead. ``scale = 0``
+    adds no fault. The draws do not depend on the scale (the same thruster and time at every
+    scale). Factors ``fault_thruster``, ``fault_time``, ``fault_severity``."""
+
+    t_min: float = 10.0
+    t_max: float = 50.0
+    name: ClassVar[str] = "thruster_fault"
+
+    def apply(self, sample: PlantSample, rng: np.random.Generator, scale: float) -> None:
+        from ..actuators import ThrusterFault
+
+        n = len(sample.spec.get("thrusters") or [])
+        if n == 0:
+            raise ValueError("family 'thruster_fault': the vehicle has no thrusters")
+        j = int(rng.integers(n))
+        t = float(rng.uniform(self.t_min, self.t_max))
+        severity = float(min(max(scale, 0.0), 1.0))
+        sample.factors.update({"fault_thruster": float(j), "fault_time": t, "fault_severity": severity})
+        if severity <= 0.0:
+            return
+        if severity >= 1.0:
+            sample.faults.append(ThrusterFault(j, t, "dead"))
+        else:
+            sample.faults.append(ThrusterFault(j, t, "weak", 1.0 - severity))
+
+
 #: The built-in families, by the names the command line takes.
-FAMILIES = {"table1": Table1(), "restoring": Restoring(), "current": Current(), "generic": SpecPerturbation()}
+FAMILIES = {
+    "table1": Table1(),
+    "restoring": Restoring(),
+    "current": Current(),
+    "generic": SpecPerturbation(),
+    "thruster_fault": ThrusterFaultFamily(),
+}
 
 
 def resolve_family(family):
