@@ -17,7 +17,11 @@
 //! - `allocate`: forward_kinematics + Allocator::allocate of a `tau` the 7 thrusters and 8
 //!   joint motors can deliver within +-40 N / +-40 N m (the study's regularization 1e-6);
 //!   `allocate_saturated`: the same `tau` times 4, beyond the limits (active-set iterations)
-//! - `closed_loop_step_actuated`: `closed_loop_step` with the allocator and the thruster lag
+//!   `allocate_prioritized`: `allocate_saturated` with `priority = "tasks"` (the lexicographic
+//!   levels of the study controller's tasks, warm-started from the previous call)
+//! - `closed_loop_step_actuated`: `closed_loop_step` with the allocator and the thruster lag;
+//!   `closed_loop_step_actuated_prioritized`: with the prioritized allocation and the
+//!   lag-aware command stage (`lag_allocate`), the study's best variant
 //!
 //! Run: `cargo bench --bench eelume -- --warm-up-time 1 --measurement-time 2`.
 #![allow(non_snake_case)]
@@ -30,7 +34,7 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{DMatrix, DVector};
 use std::hint::black_box;
 use std::sync::Arc;
-use uvms_osc_core::actuators::Allocator;
+use uvms_osc_core::actuators::{Allocator, CommandStage, Priority};
 use uvms_osc_core::algorithms::actuation_matrix;
 use uvms_osc_core::algorithms::{
     crba, forward_dynamics, forward_kinematics, frame_jacobian, rnea, Integrator, Terms,
@@ -144,6 +148,26 @@ fn benches(c: &mut Criterion) {
         });
     }
 
+    ctrl.prepare(&model, &mut d, &mut cd, &xi, &zeta).unwrap();
+    ctrl.solve(&mut cd, &a, Projectors::Skip);
+    let prioritized = Allocator::new(&model, None, 1e-6).unwrap().with_priority(Priority::Tasks);
+    let mut pad = prioritized.data_tasks(&model, &ctrl.dims);
+    g.bench_function("allocate_prioritized", |b| {
+        b.iter(|| {
+            forward_kinematics(&model, &mut d, black_box(&xi));
+            prioritized.allocate_tasks(
+                &model,
+                &d,
+                &mut pad,
+                black_box(&tau_big),
+                &cd.Jt,
+                &cd.task_row,
+                &cd.Minv,
+            );
+            black_box(pad.u[0])
+        })
+    });
+
     let plant = Arc::new(eelume_perturbed());
     let estimate = Arc::new(model.clone());
     let n_steps = 6000; // the study's 60 s; restarted when full
@@ -161,6 +185,20 @@ fn benches(c: &mut Criterion) {
         .with_actuators(Allocator::new(&estimate, None, 1e-6).unwrap())
         .unwrap();
     g.bench_function("closed_loop_step_actuated", |b| {
+        b.iter(|| {
+            if sim.done() {
+                assert!(sim.status.is_none(), "{:?}", sim.status);
+                sim.reset();
+            }
+            black_box(sim.step())
+        })
+    });
+    let mut sim = study_sim(plant.clone(), estimate.clone(), true, n_steps, Integrator::Euler)
+        .with_actuators(Allocator::new(&estimate, None, 1e-6).unwrap().with_priority(Priority::Tasks))
+        .unwrap()
+        .with_command_stage(CommandStage::LagAllocate)
+        .unwrap();
+    g.bench_function("closed_loop_step_actuated_prioritized", |b| {
         b.iter(|| {
             if sim.done() {
                 assert!(sim.status.is_none(), "{:?}", sim.status);

@@ -328,6 +328,7 @@ class GSTAKernel:
     def command(self) -> None:
         """``sigma``, ``a`` into the row and ``v_dot`` into its array (the native
         Simulator's GSTA command)."""
-    def advance(self, dt: float, factors: ControlFactors, held: bool) -> None:
+    def advance(self, dt: float, factors: ControlFactors, held: bool | Sequence[bool]) -> None:
         """``v += dt U_k diag(w) U_k^T v_dot`` per law, with the bases, weights and ranks of
-        the Rust controller's ``factors``; ``held``: zero weights (the anti-windup hold)."""
+        the Rust controller's ``factors``; ``held``: zero weights (the anti-windup hold), for
+        every law or per task of the controller."""

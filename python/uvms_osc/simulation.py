@@ -553,15 +553,20 @@ def simulate(
             else:
                 alloc = stage.allocate(t, xi, tau, None, None)
             held = saturated_allocation(alloc, tau)
+        held_tasks = held
+        if held and lag is not None and allocator.priority == "tasks":
+            # the prioritized allocation says which tasks it missed: hold only those
+            held_tasks = [task_missed(alloc, out._factors, i, tau) for i in range(len(tasks))]
         if need_bases:
             bases = out.controllable_bases
             weights = out.transition_weights if smooth else None
         if gsta_native_advance is not None:
-            gsta_native_advance(dt, out._factors, held)
+            gsta_native_advance(dt, out._factors, held_tasks)
         elif gsta is not None:
             gsta.advance(dt, bases, weights, out.ranks if held else None)
         for i, law in user_laws:
-            if held:  # anti-windup: the actuators could not deliver tau, hold the integrators
+            # anti-windup: the actuators could not deliver tau (to this task), hold the integrators
+            if held_tasks if isinstance(held_tasks, bool) else held_tasks[i]:
                 law.advance(dt, bases[i], np.zeros(out.ranks[i]))
             elif weights is None:
                 law.advance(dt, bases[i])
@@ -739,6 +744,15 @@ class _CommandStage:
 #: Relative size of the allocation residual above which a saturated allocation holds the
 #: task laws' integrators (``|A u - tau|_inf > SATURATION_TOL max(1, |tau|_inf)``).
 SATURATION_TOL = 1e-3
+
+
+def task_missed(alloc, factors, i, tau) -> bool:
+    """Task ``i``'s acceleration miss ``|J_i M^-1 (A u - tau)|`` exceeds
+    ``SATURATION_TOL max(1, |J_i M^-1 tau|)`` (rust/actuators/allocator.rs ``task_missed``):
+    a prioritized allocation holds the integrators of these tasks only."""
+    J = factors.jacobians()[i]
+    demand = float(np.linalg.norm(J @ (factors.mass_inverse() @ tau)))
+    return bool(alloc.level_costs[i] > SATURATION_TOL**2 * max(1.0, demand) ** 2)
 
 
 def saturated_allocation(alloc, tau) -> bool:

@@ -329,7 +329,16 @@ impl Allocator {
         let AllocatorData { A, levels, .. } = ad;
         let Some(lv) = levels.as_mut() else { return };
         // G: task rows J_i M^-1 A, rhs J_i M^-1 tau; then W^(1/2) A, W^(1/2) tau; then sqrt(rho) I, 0.
-        lv.MA.gemm(1.0, minv, A, 0.0);
+        // M^-1 A by columns (nalgebra's gemm packs into a fresh buffer: it allocates).
+        for c in 0..na {
+            for r in 0..nv {
+                let mut s = 0.0;
+                for k in 0..nv {
+                    s += minv[(r, k)] * A[(k, c)];
+                }
+                lv.MA[(r, c)] = s;
+            }
+        }
         for r in 0..nv {
             let mut s = 0.0;
             for c in 0..nv {
@@ -359,6 +368,20 @@ impl Allocator {
 }
 
 impl AllocatorData {
+    /// With levels: task `i`'s acceleration miss exceeds `tol` relative to its demand,
+    /// `|J_i M^-1 (A u - tau)| > tol max(1, |J_i M^-1 tau|)` (`true` without levels).
+    pub fn task_missed(&self, i: usize, tol: f64) -> bool {
+        let Some(lv) = &self.levels else { return true };
+        if i + 1 >= lv.offsets.len() {
+            return true;
+        }
+        let mut demand2 = 0.0;
+        for r in lv.offsets[i]..lv.offsets[i + 1] {
+            demand2 += lv.g[r] * lv.g[r];
+        }
+        self.level_costs[i] > tol * tol * demand2.max(1.0)
+    }
+
     /// The bounds in force from now on (a thruster fault the allocator is told of).
     pub fn set_limits(&mut self, lower: &[f64], upper: &[f64]) {
         self.lower.copy_from_slice(lower);

@@ -140,8 +140,8 @@ impl PyAllocator {
                 let (lo, hi): (Bound<'_, PyAny>, Bound<'_, PyAny>) = l
                     .extract()
                     .map_err(|_| PyValueError::new_err("limits: expected a pair (lower, upper)"))?;
-                let lo = vec_arg(&lo, "limits[0]", na)?.as_slice()?.to_vec();
-                let hi = vec_arg(&hi, "limits[1]", na)?.as_slice()?.to_vec();
+                let lo = bound_arg(&lo, "limits[0]", na)?;
+                let hi = bound_arg(&hi, "limits[1]", na)?;
                 if let Some(j) = (0..na).find(|&j| !(lo[j] <= hi[j])) {
                     return Err(PyValueError::new_err(format!(
                         "limits: lower[{j}] = {} exceeds upper[{j}] = {}",
@@ -227,6 +227,22 @@ impl PyAllocator {
             priority_name(self.alloc.priority)
         )
     }
+}
+
+/// `n` bounds: numbers, infinite allowed, NaN not.
+fn bound_arg(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Vec<f64>> {
+    let v: Vec<f64> = super::py_modules::numpy_ascontiguousarray(obj.py())?
+        .call1((obj, "float64"))
+        .and_then(|a| a.call_method0("tolist"))
+        .and_then(|l| l.extract())
+        .map_err(|e| PyValueError::new_err(format!("{name}: expected {n} numbers: {e}")))?;
+    if v.len() != n {
+        return Err(PyValueError::new_err(format!("{name}: expected {n} numbers, got {}", v.len())));
+    }
+    if let Some(j) = v.iter().position(|x| x.is_nan()) {
+        return Err(PyValueError::new_err(format!("{name}: entry {j} is NaN")));
+    }
+    Ok(v)
 }
 
 /// `weights`: a number (every row) or `nv` numbers.

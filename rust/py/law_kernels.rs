@@ -202,14 +202,22 @@ impl PyGSTAKernel {
     /// `v += dt U_k diag(w) U_k^T v_dot` per law (`Law::advance`), with its task's
     /// controllable basis `U_k` (the first `m_i` columns of `U_i`), weights and rank from
     /// `factors` (the Rust controller's `ControlFactors` of this step); `held` uses zero
-    /// weights (the anti-windup hold).
+    /// weights (the anti-windup hold): one bool for every law, or one per task of the
+    /// controller (indexed by task).
     fn advance(
         &self,
         py: Python<'_>,
         dt: f64,
         factors: PyRef<'_, PyControlFactors>,
-        held: bool,
+        held: &Bound<'_, PyAny>,
     ) -> PyResult<()> {
+        let held: Vec<bool> = match held.extract::<bool>() {
+            Ok(b) => vec![b; self.tasks.iter().copied().max().map_or(0, |m| m + 1)],
+            Err(_) => held.extract()?,
+        };
+        if let Some(&i) = self.tasks.iter().find(|&&i| i >= held.len()) {
+            return Err(PyValueError::new_err(format!("held: no entry for task {i}")));
+        }
         let f = &*factors;
         for (j, (&i, &d)) in self.tasks.iter().zip(&self.dims).enumerate() {
             match f.task_basis(i) {
@@ -233,7 +241,7 @@ impl PyGSTAKernel {
             let mut start = 0;
             for (&i, &d) in self.tasks.iter().zip(&self.dims) {
                 let (U, weights, rank) = f.task_basis(i).expect("checked above");
-                let w = if held { &self.zeros[..rank] } else { &weights[..rank] };
+                let w = if held[i] { &self.zeros[..rank] } else { &weights[..rank] };
                 let (v, vd) = (&mut row[c_v + start..c_v + start + d], &v_dot[start..start + d]);
                 integrate_controllable(v, vd, U, w, rank, dt, &mut tmp);
                 start += d;

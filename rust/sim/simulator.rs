@@ -1,6 +1,8 @@
 //! `SimState`: everything one closed-loop run needs, preallocated; `step` allocates nothing.
 use super::{Law, Reference};
-use crate::actuators::{apply_faults, ActuatorLag, Allocator, AllocatorData, CommandStage, ThrusterFault};
+use crate::actuators::{
+    apply_faults, ActuatorLag, Allocator, AllocatorData, CommandStage, Priority, ThrusterFault,
+};
 use crate::algorithms::{actuation_matrix, forward_kinematics, step_in as integrate, Integrator};
 use crate::control::{small, Controller, ControllerData, Projectors, TaskKind};
 use crate::data::Data;
@@ -190,6 +192,8 @@ pub struct SimState {
     /// from it instead of a second `forward_kinematics`. Setting it false always recomputes.
     pub share_kinematics: bool,
     zero_weights: Vec<f64>,
+    /// Per task: its integrators are held this step (anti-windup).
+    held_tasks: Vec<bool>,
     // per-task scratch
     rv: Vec<Vec<f64>>,
     rr: Vec<Vec<f64>>,
@@ -334,6 +338,7 @@ impl SimState {
             actuation: None,
             share_kinematics: same_kinematics(&plant, &estimate),
             zero_weights: vec![0.0; dims.iter().copied().max().unwrap_or(0)],
+            held_tasks: vec![false; dims.len()],
             plant,
             estimate,
             ctrl,
@@ -512,9 +517,23 @@ impl SimState {
                 act.command_stage();
             }
         }
+        // A flat allocation's miss is everyone's: hold every integrator. A prioritized one says
+        // which tasks it served: hold only those it missed (by more than SATURATION_TOL).
         for i in 0..self.laws.len() {
-            let w =
-                if held { &self.zero_weights[..self.ctrl.dims[i]] } else { self.cd.weights[i].as_slice() };
+            self.held_tasks[i] = held
+                && match &self.actuation {
+                    Some(act) if act.alloc.priority == Priority::Tasks => {
+                        act.ad.task_missed(i, SATURATION_TOL)
+                    }
+                    _ => true,
+                };
+        }
+        for i in 0..self.laws.len() {
+            let w = if self.held_tasks[i] {
+                &self.zero_weights[..self.ctrl.dims[i]]
+            } else {
+                self.cd.weights[i].as_slice()
+            };
             self.laws[i].advance(self.dt, &self.cd.U[i], w, self.cd.rank[i]);
             self.rec.rank[i][k] = self.cd.rank[i] as i64;
         }

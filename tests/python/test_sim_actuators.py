@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 import uvms_osc
-from uvms_osc import _core, eelume, study
+from uvms_osc import _core, actuated_variants, eelume, study
 from uvms_osc.scenarios.eelume_study import STUDY_TRANSITION_WIDTHS, eelume_study
 from uvms_osc.simulation import SATURATION_TOL, SimulationResult, simulate
 
@@ -178,7 +178,9 @@ def test_short_study_with_both_modes(tmp_path):
         diagnostics_every=0,
         verbose=False,
     )
-    assert set(s["runs"]) == {"pd", "gsta", "pd_actuated", "gsta_actuated", "pd_hard", "gsta_hard"}
+    variants = {f"{law}_{v}" for law in ("pd", "gsta") for v in actuated_variants.VARIANTS}
+    assert set(s["runs"]) == {"pd", "gsta", "pd_hard", "gsta_hard"} | variants
+    assert set(s["actuated_comparison"]) == variants
     for entry in s["runs"].values():
         assert entry["status"] == "ok" and math.isfinite(entry["max_tau_jump"])
     act = s["runs"]["gsta_actuated"]["actuators"]
@@ -186,7 +188,13 @@ def test_short_study_with_both_modes(tmp_path):
     assert act["max_abs_u"]["thrusters_N"] <= 40.0 and act["max_abs_u"]["joints_Nm"] <= 40.0
     assert "actuators" not in s["runs"]["pd"]
     assert s["rank_transition"] == "smooth" and "transition_comparison" in s
-    for name in ("actuators.png", "tau_jumps.png"):
+    for name in (
+        "actuators.png",
+        "tau_jumps.png",
+        "actuated_thrusts.png",
+        "actuated_task_miss.png",
+        "actuated_base_attitude.png",
+    ):
         assert (tmp_path / name).stat().st_size > 10_000
     with pytest.raises(ValueError, match="rank_transition"):
         study.reproduce(str(tmp_path), t_final=0.1, rank_transition="soft", figures=False, verbose=False)
@@ -233,7 +241,18 @@ def test_cli_flags(tmp_path):
     argv = ["reproduce", "--out", str(out), "--t-final", "1", "--runs", "gsta", "--no-figures"]
     assert main(argv + ["--actuators", "--rank-transition", "smooth", "--diagnostics-every", "0"]) == 0
     s = json.loads((out / "summary.json").read_text())
-    assert set(s["runs"]) == {"gsta", "gsta_actuated", "gsta_hard"}
+    variants = {f"gsta_{v}" for v in actuated_variants.VARIANTS}
+    assert set(s["runs"]) == {"gsta", "gsta_hard"} | variants
     assert s["actuators"]["thrust_limit_N"] == 40.0 and s["rank_transition"] == "smooth"
+    # a dead thruster, the allocator told or not
+    out2 = tmp_path / "fault"
+    argv2 = ["reproduce", "--out", str(out2), "--t-final", "1", "--runs", "gsta", "--no-figures"]
+    assert main(argv2 + ["--actuators", "--fault", "3@0.5", "--diagnostics-every", "0"]) == 0
+    s = json.loads((out2 / "summary.json").read_text())
+    assert s["actuators"]["faults"] == [{"thruster": 3, "t": 0.5, "kind": "dead", "value": 0.0}]
+    assert s["actuators"]["tell_allocator"] is True
+    assert all(r["actuators"]["limits_respected"] for n, r in s["runs"].items() if n != "gsta")
+    assert main(argv2 + ["--fault", "3@0.5"]) == 2  # needs --actuators
+    assert main(argv2 + ["--actuators", "--fault", "x@1"]) == 2
     with pytest.raises(SystemExit):
         main(argv + ["--rank-transition", "soft"])

@@ -11,7 +11,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
-use uvms_osc_core::actuators::{ActuatorLag, Allocator};
+use uvms_osc_core::actuators::{ActuatorLag, Allocator, CommandStage, FaultKind, Priority, ThrusterFault};
 use uvms_osc_core::algorithms::{
     crba, factor_mass_matrix, forward_dynamics, forward_dynamics_in, forward_kinematics, forward_velocity,
     frame_bias_acceleration, frame_jacobian, rnea, step, Integrator, Terms,
@@ -194,6 +194,25 @@ fn hot_path_does_not_allocate() {
             }),
         ));
     }
+    // Prioritized allocation with the controller's factors (cd from the study controller).
+    ctrl.prepare(&model, &mut d, &mut cd, &xi, &zeta).unwrap();
+    ctrl.solve(&mut cd, &a, Projectors::Skip);
+    for (name, reg, scale) in [
+        ("Allocator::allocate_tasks (within the limits)", 1e-6, 1.0),
+        ("Allocator::allocate_tasks (saturating)", 0.0, 100.0),
+        ("Allocator::allocate_tasks (saturating, regularized)", 1e-6, 100.0),
+    ] {
+        let alloc = Allocator::new(&model, None, reg).unwrap().with_priority(Priority::Tasks);
+        let mut ad = alloc.data_tasks(&model, &ctrl.dims);
+        let t: Vec<f64> = tau.iter().map(|x| x * scale).collect();
+        report.push((
+            name,
+            allocations(|| {
+                forward_kinematics(&model, &mut d, &xi);
+                alloc.allocate_tasks(&model, &d, &mut ad, &t, &cd.Jt, &cd.task_row, &cd.Minv);
+            }),
+        ));
+    }
     let mut lag = ActuatorLag::new(&model, 0.01);
     let cmd = rng.vec(model.n_actuators(), -50.0, 50.0);
     report.push(("ActuatorLag::update", allocations(|| lag.update(&cmd))));
@@ -237,6 +256,18 @@ fn hot_path_does_not_allocate() {
     sim.ctrl = smooth;
     report.push((
         "sim::SimState::step (GSTA, smooth, with actuators)",
+        allocations(|| assert!(sim.step(), "{:?}", sim.status)),
+    ));
+
+    let mut sim = study_sim(plant.clone(), estimate.clone(), true, 100, Integrator::Euler)
+        .with_actuators(Allocator::new(&estimate, None, 1e-6).unwrap().with_priority(Priority::Tasks))
+        .unwrap()
+        .with_faults(vec![ThrusterFault { thruster: 3, t: 0.02, kind: FaultKind::Dead, value: 0.0 }], true)
+        .unwrap()
+        .with_command_stage(CommandStage::LagAllocate)
+        .unwrap();
+    report.push((
+        "sim::SimState::step (GSTA, prioritized, lag-aware, dead thruster)",
         allocations(|| assert!(sim.step(), "{:?}", sim.status)),
     ));
 
