@@ -59,8 +59,12 @@ class Model:
         path: str | PathLike[str],
         hydrodynamics: str | PathLike[str] | dict[str, Any] | None = None,
         base_link: str | None = None,
+        *,
+        lock_zero_range: bool = True,
+        xacro_args: dict[str, Any] | None = None,
+        packages: dict[str, str | PathLike[str]] | None = None,
     ) -> Model:
-        """Build from a URDF file plus an optional hydrodynamics sidecar (docs/urdf.md)."""
+        """Build from a URDF (or xacro) file plus an optional hydrodynamics sidecar (docs/urdf.md)."""
     def to_urdf(self, path: str | PathLike[str], hydrodynamics: str | PathLike[str] | None = None) -> None:
         """Write URDF plus hydrodynamics sidecar; ``from_urdf`` reads them back."""
     @property

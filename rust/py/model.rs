@@ -101,15 +101,24 @@ impl PyModel {
     /// URDF is mapped to the schema dict by `uvms_osc.urdf` (Python, standard-library XML),
     /// then built as `from_dict` builds it.
     #[classmethod]
-    #[pyo3(signature = (path, hydrodynamics=None, base_link=None))]
+    #[pyo3(signature = (path, hydrodynamics=None, base_link=None, *, lock_zero_range=true, xacro_args=None, packages=None))]
+    #[allow(clippy::too_many_arguments)]
     fn from_urdf(
         _cls: &Bound<'_, pyo3::types::PyType>,
         path: &Bound<'_, PyAny>,
         hydrodynamics: Option<&Bound<'_, PyAny>>,
         base_link: Option<&str>,
+        lock_zero_range: bool,
+        xacro_args: Option<&Bound<'_, PyAny>>,
+        packages: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let py = path.py();
-        let spec = py_modules::urdf_spec_from_urdf(py)?.call1((path, hydrodynamics, base_link))?;
+        let kwargs = pyo3::types::PyDict::new(py);
+        kwargs.set_item("lock_zero_range", lock_zero_range)?;
+        kwargs.set_item("xacro_args", xacro_args)?;
+        kwargs.set_item("packages", packages)?;
+        let spec =
+            py_modules::urdf_spec_from_urdf(py)?.call((path, hydrodynamics, base_link), Some(&kwargs))?;
         Self::from_dict(&spec)
     }
 

@@ -3,6 +3,8 @@ errors of every unsupported URDF feature."""
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 import pytest
 
@@ -95,8 +97,13 @@ def test_uuv_block_shows_up_in_M_D_and_g_as_documented(backend, tmp_path):
     p = np.array([0.3, 0.0, 0.0])
     Sp = np.array([[0, -p[2], p[1]], [p[2], 0, -p[0]], [-p[1], p[0], 0]])
     X = np.block([[np.eye(3), -Sp], [np.zeros((3, 3)), np.eye(3)]])
+    # The plugin's 36 numbers act in axes with y and z flipped (HydrodynamicModel.cc, ToNED and
+    # FromNED), so in link axes the base's added mass is T M_A T, T = diag(1, -1, -1, 1, -1, -1):
+    # the surge-heave coupling 0.3 becomes -0.3.
+    T = np.diag([1.0, -1.0, -1.0, 1.0, -1.0, -1.0])
     dM = wet.mass_matrix(xi) - dry.mass_matrix(xi)
-    assert np.allclose(dM[:6, :6], M_A_BASE + X.T @ fin @ X, atol=1e-12, rtol=0)
+    assert np.allclose(dM[:6, :6], T @ M_A_BASE @ T + X.T @ fin @ X, atol=1e-12, rtol=0)
+    assert dM[0, 2] == pytest.approx(-0.3, abs=1e-12)
     assert dM[6, 6] == pytest.approx(0.05, abs=1e-13)
     assert np.allclose(dM[:6, 6], (X.T @ fin)[:, 5], atol=1e-13, rtol=0)
     # The fin's own joint inertia: I_zz + N_rdot.
@@ -123,9 +130,18 @@ def test_uuv_block_shows_up_in_M_D_and_g_as_documented(backend, tmp_path):
 @pytest.mark.parametrize(
     "extra, fin_model, match",
     [
-        ("", "<type>sphere</type><radius>0.1</radius>", r"uuv plugin link 'fin'.*'sphere' is not supported"),
-        ("<scaling_added_mass>2.0</scaling_added_mass>", None, r"link 'base_link'.*scaling_added_mass"),
-        ("<linear_damping_forward_speed>1 2 3 4 5 6</linear_damping_forward_speed>", None, r"'base_link'"),
+        (
+            "",
+            "<type>ellipsoid</type><radius>0.1</radius>",
+            r"uuv plugin link 'fin'.*'ellipsoid' is not a UUV",
+        ),
+        ("", "<type>fossen</type><added_mass>1 2 3 4 5 6</added_mass>", r"'fin'.*added_mass.*exactly 36"),
+        (
+            "<linear_damping_forward_speed>1 2 3 4 5 6</linear_damping_forward_speed>",
+            None,
+            r"'base_link'.*linear_damping_forward_speed",
+        ),
+        ("<bogus>1</bogus>", None, r"'base_link'.*bogus"),
     ],
 )
 def test_uuv_unsupported(extra, fin_model, match, tmp_path):
@@ -240,11 +256,15 @@ BAD = {
         r"joint 'j': parent link 'ghost' is not defined",
     ),
     "missing child": (robot(joint("j", "base", "ghost")), r"joint 'j': child link 'ghost' is not defined"),
-    "mimic": (
+    "mimic of a missing joint": (
         robot(link("a") + joint("j", "base", "a", extra='<mimic joint="k"/>')),
-        r"joint 'j': <mimic>",
+        r"joint 'j'.mimic: no joint 'k'",
     ),
-    "massless moving link": (robot(link("a", "") + joint("j", "base", "a")), r"link 'a'.*no mass"),
+    "massless moving link": (robot(link("a", "") + joint("j", "base", "a")), r"link 'a'.*no mass.*weld it"),
+    "unprefixed xacro tag": (
+        robot(link("a") + joint("j", "base", "a").replace("<axis", '<insert_block name="origin"/><axis')),
+        r"<insert_block> is a xacro tag without the xacro: prefix",
+    ),
     "bad inertia": (
         robot(
             link("a", '<inertial><mass value="1"/><inertia ixx="1" iyy="0.1" izz="0.1"/></inertial>')
@@ -279,10 +299,12 @@ def test_unsupported_urdf_raises_model_error_naming_where(backend, case, tmp_pat
         backend.from_urdf(path)
 
 
-def test_xacro_file_is_refused_by_name(tmp_path):
+def test_xacro_file_without_the_extra_names_the_pip_line(tmp_path, monkeypatch):
     path = _write(tmp_path, robot(""), "robot.urdf.xacro")
+    monkeypatch.setitem(sys.modules, "xacro", None)  # as if the optional package were absent
     with pytest.raises(
-        uvms_osc.ModelError, match=r"robot\.urdf\.xacro: xacro files are not supported.*xacro"
+        uvms_osc.ModelError,
+        match=r"robot\.urdf\.xacro: xacro files need the optional xacro package: pip install",
     ):
         uvms_osc.Model.from_urdf(path)
 

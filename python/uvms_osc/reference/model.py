@@ -467,12 +467,28 @@ class Model:
 
     @classmethod
     def from_urdf(
-        cls, path: str | os.PathLike, hydrodynamics: Any = None, base_link: str | None = None
+        cls,
+        path: str | os.PathLike,
+        hydrodynamics: Any = None,
+        base_link: str | None = None,
+        *,
+        lock_zero_range: bool = True,
+        xacro_args: Any = None,
+        packages: Any = None,
     ) -> Model:
-        """Build from a URDF file and an optional hydrodynamics sidecar (docs/urdf.md)."""
+        """Build from a URDF (or xacro) file and an optional hydrodynamics sidecar (docs/urdf.md)."""
         from ..urdf import spec_from_urdf
 
-        return cls(spec_from_urdf(path, hydrodynamics, base_link))
+        return cls(
+            spec_from_urdf(
+                path,
+                hydrodynamics,
+                base_link,
+                lock_zero_range=lock_zero_range,
+                xacro_args=xacro_args,
+                packages=packages,
+            )
+        )
 
     def to_urdf(self, path: str | os.PathLike, hydrodynamics: str | os.PathLike | None = None) -> None:
         """Write the model as URDF plus hydrodynamics sidecar; ``from_urdf`` reads it back."""
