@@ -8,6 +8,8 @@
 - ``uvms-osc robustness --cases N --scales S... --out DIR [...]``: a robustness campaign
   (:mod:`uvms_osc.robustness`), writing ``cases.csv``, ``summary.json`` and
   ``robustness.png``.
+- ``uvms-osc inspect FILE [--hydrodynamics F] [--json] [--xacro-arg K=V] [--package P=DIR]``:
+  what a URDF or xacro description becomes (:mod:`uvms_osc.inspection`).
 """
 
 from __future__ import annotations
@@ -137,6 +139,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     b.add_argument("--no-progress", action="store_true", help="no progress bar")
     b.add_argument("--no-figures", action="store_true", help="skip robustness.png")
+    _add_inspect(sub)
     return p
 
 
@@ -234,8 +237,22 @@ def _robustness(args) -> int:
     return 130 if study.interrupted else 0
 
 
+def _add_inspect(sub) -> None:
+    from .inspection import add_parser
+
+    add_parser(sub)
+
+
+def _inspect(args) -> int:
+    from .inspection import run
+
+    return run(args)
+
+
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
+    if args.command == "inspect":
+        return _inspect(args)
     if args.command == "animate":
         try:
             return _animate(args)

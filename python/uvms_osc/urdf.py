@@ -1129,9 +1129,12 @@ def _read_uuv_thruster(plugin: ET.Element, joints: dict[str, _Joint], warnings: 
     f_hi = min(f_hi, tmax)
     if not (np.isfinite(f_lo) and np.isfinite(f_hi)):
         warnings.append(
-            f"{where}: no clampMin/clampMax or thrustMin/thrustMax bound the thrust on "
-            f"{'both sides' if not (np.isfinite(f_lo) or np.isfinite(f_hi)) else 'one side'}; that side is "
-            "unlimited"
+            f"{where}: no clampMin/clampMax or thrustMin/thrustMax bound the thrust "
+            + (
+                "on either side: it is unlimited"
+                if not (np.isfinite(f_lo) or np.isfinite(f_hi))
+                else "on one side: that side is unlimited"
+            )
         )
     return {
         "id": tid,
@@ -1185,7 +1188,7 @@ class _Cluster:
     members: dict[str, tuple[np.ndarray, np.ndarray]]  # name -> (R_rep_k, p_rep_k)
 
 
-def _lump(cluster: _Cluster, bodies: dict[str, _Body]) -> dict:
+def _lump(cluster: _Cluster, bodies: dict[str, _Body], warnings: list[str] | None = None) -> dict:
     """The merged body of a cluster, in the representative's frame (docs/urdf.md)."""
     mass = 0.0
     first = np.zeros(3)
@@ -1221,7 +1224,7 @@ def _lump(cluster: _Cluster, bodies: dict[str, _Body]) -> dict:
     out["volume"] = volume
     out["cob"] = vfirst / volume if volume > 0.0 else np.zeros(3)
     out["added_mass"] = 0.5 * (M_A + M_A.T) if has_added_mass else None
-    out["damping"] = _lump_damping(cluster.rep, damping_parts)
+    out["damping"] = _lump_damping(cluster.rep, damping_parts, warnings)
     return out
 
 
@@ -1238,7 +1241,7 @@ def _motion_k_from_rep(R: np.ndarray, p: np.ndarray) -> np.ndarray:
     return X
 
 
-def _lump_damping(rep: str, parts: list) -> dict | None:
+def _lump_damping(rep: str, parts: list, warnings: list[str] | None = None) -> dict | None:
     if not parts:
         return None
     if len(parts) == 1:
@@ -1254,13 +1257,52 @@ def _lump_damping(rep: str, parts: list) -> dict | None:
         )
     lin = np.zeros(6)
     quad = np.zeros(6)
-    for _, R, p, d in parts:
+    moved = []
+    for name, R, p, d in parts:
         X = _motion_k_from_rep(R, p)
+        dl = np.asarray(d["linear"], dtype=float)
+        dq = np.asarray(d["quadratic"], dtype=float)
+        moved.append((name, X, dl, dq))
         # The diagonal of the exact congruence X^T diag(.) X (docs/urdf.md: exact for the
         # linear part's diagonal; the off-diagonal couplings are dropped).
-        lin += np.einsum("ki,k,ki->i", X, np.asarray(d["linear"], dtype=float), X)
-        quad += np.einsum("ki,k,ki->i", X, np.asarray(d["quadratic"], dtype=float), X)
+        lin += np.einsum("ki,k,ki->i", X, dl, X)
+        quad += np.einsum("ki,k,ki->i", X, dq, X)
+    if warnings is not None:
+        exact_somewhere = [n for n, X, _, _ in moved if not _is_signed_permutation_at_origin(X)]
+        if exact_somewhere:
+            err = _lumped_damping_error(moved, lin, quad)
+            warnings.append(
+                f"link {rep!r}: the damping of {', '.join(repr(n) for n in exact_somewhere)} (welded, off "
+                "its "
+                f"origin or turned) is kept as one diagonal at {rep!r}'s origin, an approximation "
+                f"(docs/urdf.md): up to {err:.1%} off the exact damping force on unit-size velocities"
+            )
     return {"kind": "diagonal", "linear": lin, "quadratic": quad}
+
+
+def _is_signed_permutation_at_origin(X: np.ndarray) -> bool:
+    return not np.any(X[:3, 3:]) and np.all(np.isin(X, (-1.0, 0.0, 1.0)))
+
+
+def _lumped_damping_error(moved: list, lin: np.ndarray, quad: np.ndarray) -> float:
+    """The largest ``||D_exact(nu) - D_lumped(nu)|| / ||D_exact(nu)||`` over fixed sample
+    velocities ``nu`` (unit linear and angular parts, 64 directions): how far the lumped
+    diagonal is from the welded bodies' exact damping ``sum X^T d_k(X nu)``."""
+    rng = np.random.default_rng(0)
+    worst = 0.0
+    for _ in range(64):
+        nu = rng.normal(size=6)
+        nu[:3] /= np.linalg.norm(nu[:3])
+        nu[3:] /= np.linalg.norm(nu[3:])
+        exact = np.zeros(6)
+        for _, X, dl, dq in moved:
+            v = X @ nu
+            exact += X.T @ (dl * v + dq * np.abs(v) * v)
+        approx = lin * nu + quad * np.abs(nu) * nu
+        size = float(np.linalg.norm(exact))
+        if size > 0.0:
+            worst = max(worst, float(np.linalg.norm(exact - approx)) / size)
+    return worst
 
 
 def _ode_offsets(
@@ -1682,7 +1724,7 @@ def parse_urdf(
     reps = [base] + [j.child for j in order]
     for rep in reps:
         cluster = clusters[rep]
-        lumped = _lump(cluster, bodies)
+        lumped = _lump(cluster, bodies, warnings)
         members = list(cluster.members)
         _check_inertia(rep, lumped["mass"], lumped.get("inertia", np.zeros((3, 3))), members)
         if lumped["added_mass"] is not None:

@@ -404,6 +404,11 @@ def test_mimic_joint_loads_independently_with_a_warning(tmp_path):
     assert parsed.joint_names == ["ja", "jb"]
     assert parsed.mimic == {"jb": {"joint": "ja", "multiplier": -1.0, "offset": 0.1}}
     assert any("mimic" in w for w in parsed.warnings)
+    from uvms_osc.inspection import format_report, inspect_description
+
+    report = inspect_description(_write(tmp_path, text))
+    assert [j["state"] for j in report["joints"]] == ["moving", "mimic"]
+    assert "mimics ja x-1 + 0.1 (not enforced)" in format_report(report)
 
 
 def test_zero_inertia_propeller_without_a_plugin_says_what_to_do(tmp_path):
@@ -681,3 +686,45 @@ def test_xacro_missing_extra_error(tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "xacro", None)
     with pytest.raises(uvms_osc.ModelError, match=r"pip install 'uvms-osc\[urdf\]'"):
         urdf.read_urdf(_write(tmp_path, XACRO_MAIN, "rov.xacro"))
+
+
+# --------------------------------------------------------------------------------------
+# uvms-osc inspect
+# --------------------------------------------------------------------------------------
+def test_inspect_json_and_text(tmp_path, capsys):
+    import json
+
+    from uvms_osc.cli import main
+
+    path = _write(tmp_path, fx.uuv_vehicle(arm=True))
+    assert main(["inspect", str(path), "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert [t["name"] for t in r["thrusters"]] == ["thruster_0", "thruster_1", "thruster_2", "thruster_3"]
+    assert r["thrusters"][3]["time_constant"] == 0.0 and r["thrusters"][0]["time_constant"] == 0.05
+    assert {j["name"] for j in r["joints"] if j["state"] == "locked"} == {"rov/dvl_joint", "rov/camera_joint"}
+    assert {j["name"] for j in r["joints"] if j["state"] == "moving"} == {"arm/joint1"}
+    mass = fx.HULL_MASS + fx.DVL_MASS + fx.PROP_MASS + fx.ARM_MASS
+    assert r["weight"] == pytest.approx(mass * G, rel=1e-12)
+    assert r["buoyancy"] == pytest.approx((fx.HULL_VOLUME * fx.RHO + fx.ARM_MASS) * G, rel=1e-12)
+    model = uvms_osc.Model.from_urdf(path)
+    xi = np.zeros(model.nq)
+    xi[3] = 1.0
+    assert r["cond_M_at_rest"] == pytest.approx(np.linalg.cond(model.mass_matrix(xi)), rel=1e-9)
+    assert r["links"][0]["hydrodynamics"]["rov/base_link"]["added_mass"] == "uuv_simulator"
+    assert set(r["ode_offsets"]) == {"rov/base_link", "arm/link1"}
+    assert main(["inspect", str(path)]) == 0
+    text = capsys.readouterr().out
+    assert "rov/dvl_joint (locked" in text and "cond(M) at rest" in text and "ODE's reading" in text
+
+
+def test_inspect_gz_and_mimic_and_errors(tmp_path, capsys):
+    from uvms_osc.cli import main
+
+    assert main(["inspect", str(_write(tmp_path, fx.gz_vehicle(), "auv.urdf"))]) == 0
+    text = capsys.readouterr().out
+    assert "propeller_joint (propeller" in text and "[-40, 60] N" in text and "gz_sim" in text
+    bad = _write(
+        tmp_path, "<robot name='r'><link name='a'/><joint name='j' type='prismatic'/></robot>", "bad.urdf"
+    )
+    assert main(["inspect", str(bad)]) == 2
+    assert "uvms-osc: error:" in capsys.readouterr().err
