@@ -25,8 +25,15 @@ The mapping, in short (conventions of docs/design.md):
   added mass by the 6x6 congruence ``X^T M_A X`` to the parent origin (exact), diagonal
   damping by the diagonal of the same congruence (an approximation, see docs/urdf.md);
   the merged link's name stays as an extra frame;
-- ``prismatic``, ``planar``, ``floating``, ``<mimic>``, a second root, a kinematic loop, a
-  missing link and xacro raise ``ModelError`` naming the joint or link.
+- a ``revolute`` joint with ``lower == upper`` (locked) and a thruster plugin's propeller
+  joint are welded like fixed joints; ``<mimic>`` joints load as independent joints, with a
+  warning;
+- the simulator blocks (UUV Simulator's underwater-object and thruster plugins, gz-sim's
+  Hydrodynamics and Thruster systems) are read in each plugin's own conventions, and a
+  sidecar overrides them link by link (docs/urdf.md cites the plugin source lines);
+- ``.xacro`` files are expanded by the optional PyPI ``xacro`` package, without ROS;
+- ``prismatic``, ``planar``, ``floating``, a second root, a kinematic loop, a missing link
+  and refused plugin types and tags raise ``ModelError`` naming the joint or link.
 """
 
 from __future__ import annotations
