@@ -1,7 +1,7 @@
 //! `Model`: the immutable description of a floating-base tree of links, built from the
 //! api.md schema and validated on the way (errors name the field path).
 use crate::error::{Error, Result};
-use crate::hydro::damping::Damping;
+use crate::hydro::damping::{Attached, Damping};
 use crate::spatial::{rigid_inertia, rpy, JointKind, Xform, M3, M6, V3, V6};
 use crate::spec::ModelSpec;
 use nalgebra::{Matrix6, SymmetricEigen};
@@ -34,6 +34,8 @@ pub struct Link {
     pub net_weight: f64,
     pub net_first_moment: V3,
     pub damping: Option<Damping>,
+    /// Rigidly attached bodies with their own damping at their own frames (usually none).
+    pub attached: Vec<Attached>,
 }
 
 /// A named frame rigidly attached to a link. Every link has one (identity placement).
@@ -199,6 +201,17 @@ impl Model {
                 None => None,
                 Some(d) => Some(Damping::new(d, spec.fluid_density, &format!("{p}.damping"))?),
             };
+            let mut attached = Vec::with_capacity(l.attached.len());
+            for (k, a) in l.attached.iter().enumerate() {
+                let ap = format!("{p}.attached[{k}]");
+                attached.push(Attached {
+                    X_LF: Xform::new(
+                        rpy(a.rpy[0], a.rpy[1], a.rpy[2]),
+                        V3::new(a.xyz[0], a.xyz[1], a.xyz[2]),
+                    ),
+                    damping: Damping::new(&a.damping, spec.fluid_density, &format!("{ap}.damping"))?,
+                });
+            }
             links.push(Link {
                 name: l.name.clone(),
                 parent,
@@ -215,6 +228,7 @@ impl Model {
                 net_weight: l.mass - rhoV,
                 net_first_moment: com * l.mass - cob * rhoV,
                 damping,
+                attached,
             });
         }
         let mut frames: Vec<Frame> = links

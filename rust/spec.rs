@@ -90,6 +90,18 @@ pub struct LinkSpec {
     pub cob: [f64; 3],
     pub added_mass: Option<[[f64; 6]; 6]>,
     pub damping: Option<DampingSpec>,
+    /// Rigidly attached hydrodynamic bodies (api.md, `attached`): each a damping at its own
+    /// frame, evaluated with that frame's own velocity. Empty for most links.
+    pub attached: Vec<AttachedSpec>,
+}
+
+/// A body welded to a link, with its own damping at its own frame (`xyz`, `rpy` in the link).
+#[derive(Clone, Debug, PartialEq)]
+pub struct AttachedSpec {
+    pub name: Option<String>,
+    pub xyz: [f64; 3],
+    pub rpy: [f64; 3],
+    pub damping: DampingSpec,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -301,36 +313,25 @@ impl ModelSpec {
                     items.push(m("added_mass", Value::List(a.iter().map(v6).collect())));
                 }
                 if let Some(d) = &l.damping {
-                    let dv = match d {
-                        DampingSpec::SlenderCylinder {
-                            radius,
-                            length,
-                            c_d1,
-                            c_d4,
-                            c_dc,
-                            c_dl,
-                            beta,
-                            gamma,
-                            segments,
-                        } => Value::Map(vec![
-                            m("kind", Value::Str("slender_cylinder".into())),
-                            m("radius", Value::Float(*radius)),
-                            m("length", Value::Float(*length)),
-                            m("C_d1", Value::Float(*c_d1)),
-                            m("C_d4", Value::Float(*c_d4)),
-                            m("C_dC", Value::Float(*c_dc)),
-                            m("C_dL", Value::Float(*c_dl)),
-                            m("beta", Value::Float(*beta)),
-                            m("gamma", Value::Float(*gamma)),
-                            m("segments", Value::Int(*segments as i64)),
-                        ]),
-                        DampingSpec::Diagonal { linear, quadratic } => Value::Map(vec![
-                            m("kind", Value::Str("diagonal".into())),
-                            m("linear", v6(linear)),
-                            m("quadratic", v6(quadratic)),
-                        ]),
-                    };
+                    let dv = damping_value(d);
                     items.push(m("damping", dv));
+                }
+                if !l.attached.is_empty() {
+                    let list = l
+                        .attached
+                        .iter()
+                        .map(|a| {
+                            let mut e = Vec::new();
+                            if let Some(n) = &a.name {
+                                e.push(m("name", Value::Str(n.clone())));
+                            }
+                            e.push(m("xyz", v3(&a.xyz)));
+                            e.push(m("rpy", v3(&a.rpy)));
+                            e.push(m("damping", damping_value(&a.damping)));
+                            Value::Map(e)
+                        })
+                        .collect();
+                    items.push(m("attached", Value::List(list)));
                 }
                 Value::Map(items)
             })
@@ -395,11 +396,49 @@ fn opt_vec3(v: &Value, key: &str, path: &str) -> Result<[f64; 3]> {
     }
 }
 
+fn damping_value(d: &DampingSpec) -> Value {
+    let m = |k: &str, v: Value| (k.to_string(), v);
+    let v6 = |a: &[f64; 6]| Value::List(a.iter().map(|x| Value::Float(*x)).collect());
+    match d {
+        DampingSpec::SlenderCylinder { radius, length, c_d1, c_d4, c_dc, c_dl, beta, gamma, segments } => {
+            Value::Map(vec![
+                m("kind", Value::Str("slender_cylinder".into())),
+                m("radius", Value::Float(*radius)),
+                m("length", Value::Float(*length)),
+                m("C_d1", Value::Float(*c_d1)),
+                m("C_d4", Value::Float(*c_d4)),
+                m("C_dC", Value::Float(*c_dc)),
+                m("C_dL", Value::Float(*c_dl)),
+                m("beta", Value::Float(*beta)),
+                m("gamma", Value::Float(*gamma)),
+                m("segments", Value::Int(*segments as i64)),
+            ])
+        }
+        DampingSpec::Diagonal { linear, quadratic } => Value::Map(vec![
+            m("kind", Value::Str("diagonal".into())),
+            m("linear", v6(linear)),
+            m("quadratic", v6(quadratic)),
+        ]),
+    }
+}
+
 fn parse_link(l: &Value, p: &str) -> Result<LinkSpec> {
     map(
         l,
         p,
-        &["name", "parent", "joint", "mass", "com", "inertia", "volume", "cob", "added_mass", "damping"],
+        &[
+            "name",
+            "parent",
+            "joint",
+            "mass",
+            "com",
+            "inertia",
+            "volume",
+            "cob",
+            "added_mass",
+            "damping",
+            "attached",
+        ],
     )?;
     let name = string(required(l, "name", p)?, &join_path(p, "name"))?;
     let parent = match field(l, "parent") {
@@ -438,7 +477,28 @@ fn parse_link(l: &Value, p: &str) -> Result<LinkSpec> {
         Some(d) => Some(parse_damping(d, &join_path(p, "damping"))?),
         None => None,
     };
-    Ok(LinkSpec { name, parent, joint, mass, com, inertia, volume, cob, added_mass, damping })
+    let mut attached = Vec::new();
+    if let Some(a) = field(l, "attached") {
+        let ap = join_path(p, "attached");
+        let Value::List(items) = a else {
+            return Err(Error::model(ap, "expected a list of {xyz, rpy, damping} tables"));
+        };
+        for (k, item) in items.iter().enumerate() {
+            let ip = format!("{ap}[{k}]");
+            map(item, &ip, &["name", "xyz", "rpy", "damping"])?;
+            let name = match field(item, "name") {
+                Some(x) => Some(string(x, &join_path(&ip, "name"))?),
+                None => None,
+            };
+            attached.push(AttachedSpec {
+                name,
+                xyz: opt_vec3(item, "xyz", &ip)?,
+                rpy: opt_vec3(item, "rpy", &ip)?,
+                damping: parse_damping(required(item, "damping", &ip)?, &join_path(&ip, "damping"))?,
+            });
+        }
+    }
+    Ok(LinkSpec { name, parent, joint, mass, com, inertia, volume, cob, added_mass, damping, attached })
 }
 
 fn parse_damping(d: &Value, p: &str) -> Result<DampingSpec> {

@@ -75,6 +75,7 @@ def inspect_description(
                     if parsed.sources.get(n)
                 },
                 "added_mass": "added_mass" in link,
+                "attached": [a.get("name") for a in link.get("attached", [])],
                 "damping": (link.get("damping") or {}).get("kind"),
             }
         )
@@ -155,6 +156,10 @@ def format_report(r: dict) -> str:
         )
         if link["merged"]:
             out.append(f"      welded in: {', '.join(link['merged'])}")
+        if link["attached"]:
+            out.append(
+                f"      damping kept at their own frames (attached): {', '.join(map(str, link['attached']))}"
+            )
     out.append("")
     out.append(f"joints ({len(r['joints'])}):")
     for j in r["joints"]:

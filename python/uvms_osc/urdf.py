@@ -1231,7 +1231,7 @@ def _lump(cluster: _Cluster, bodies: dict[str, _Body], warnings: list[str] | Non
     out["volume"] = volume
     out["cob"] = vfirst / volume if volume > 0.0 else np.zeros(3)
     out["added_mass"] = 0.5 * (M_A + M_A.T) if has_added_mass else None
-    out["damping"] = _lump_damping(cluster.rep, damping_parts, warnings)
+    out["damping"], out["attached"] = _lump_damping(cluster.rep, damping_parts, warnings)
     return out
 
 
@@ -1248,68 +1248,39 @@ def _motion_k_from_rep(R: np.ndarray, p: np.ndarray) -> np.ndarray:
     return X
 
 
-def _lump_damping(rep: str, parts: list, warnings: list[str] | None = None) -> dict | None:
-    if not parts:
-        return None
-    if len(parts) == 1:
-        name, R, p, d = parts[0]
-        if np.allclose(R, np.eye(3), atol=0.0, rtol=0.0) and not np.any(p):
-            return d
-    kinds = {d["kind"] for _, _, _, d in parts}
-    if "slender_cylinder" in kinds:
-        names = [n for n, _, _, _ in parts]
-        raise _fail(
-            f"link {rep!r}: slender_cylinder damping on links merged by fixed joints ({', '.join(names)}) "
-            "cannot be moved to the parent origin; give the merged link one diagonal damping in the sidecar"
-        )
-    lin = np.zeros(6)
-    quad = np.zeros(6)
-    moved = []
+def _lump_damping(rep: str, parts: list, warnings: list[str] | None = None) -> tuple[dict | None, list[dict]]:
+    """``(damping, attached)`` of a cluster: the damping at the representative's origin, and
+    every welded member's damping as an attached body at its own frame (api.md, ``attached``),
+    which is exact: the body's own velocity at its own frame, its wrench moved back.
+
+    A member exactly at the origin with the same axes keeps its damping as the link's own
+    (diagonal forms there add exactly); the rest are attached.
+    """
+    own: list[dict] = []
+    attached: list[dict] = []
     for name, R, p, d in parts:
-        X = _motion_k_from_rep(R, p)
-        dl = np.asarray(d["linear"], dtype=float)
-        dq = np.asarray(d["quadratic"], dtype=float)
-        moved.append((name, X, dl, dq))
-        # The diagonal of the exact congruence X^T diag(.) X (docs/urdf.md: exact for the
-        # linear part's diagonal; the off-diagonal couplings are dropped).
-        lin += np.einsum("ki,k,ki->i", X, dl, X)
-        quad += np.einsum("ki,k,ki->i", X, dq, X)
-    if warnings is not None:
-        exact_somewhere = [n for n, X, _, _ in moved if not _is_signed_permutation_at_origin(X)]
-        if exact_somewhere:
-            err = _lumped_damping_error(moved, lin, quad)
-            warnings.append(
-                f"link {rep!r}: the damping of {', '.join(repr(n) for n in exact_somewhere)} (welded, off "
-                "its "
-                f"origin or turned) is kept as one diagonal at {rep!r}'s origin, an approximation "
-                f"(docs/urdf.md): up to {err:.1%} off the exact damping force on unit-size velocities"
+        at_origin = np.array_equal(R, np.eye(3)) and not np.any(p)
+        if at_origin and (not own or (d["kind"] == "diagonal" and own[0]["kind"] == "diagonal")):
+            own.append(d)
+        else:
+            attached.append(
+                {
+                    "name": name,
+                    "xyz": p.tolist(),
+                    "rpy": matrix_to_rpy(R).tolist(),
+                    "damping": {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in d.items()},
+                }
             )
-    return {"kind": "diagonal", "linear": lin, "quadratic": quad}
-
-
-def _is_signed_permutation_at_origin(X: np.ndarray) -> bool:
-    return not np.any(X[:3, 3:]) and np.all(np.isin(X, (-1.0, 0.0, 1.0)))
-
-
-def _lumped_damping_error(moved: list, lin: np.ndarray, quad: np.ndarray) -> float:
-    """The largest ``||D_exact(nu) - D_lumped(nu)|| / ||D_exact(nu)||`` over fixed sample
-    velocities ``nu`` (unit linear and angular parts, 64 directions): how far the lumped
-    diagonal is from the welded bodies' exact damping ``sum X^T d_k(X nu)``."""
-    rng = np.random.default_rng(0)
-    worst = 0.0
-    for _ in range(64):
-        nu = rng.normal(size=6)
-        nu[:3] /= np.linalg.norm(nu[:3])
-        nu[3:] /= np.linalg.norm(nu[3:])
-        exact = np.zeros(6)
-        for _, X, dl, dq in moved:
-            v = X @ nu
-            exact += X.T @ (dl * v + dq * np.abs(v) * v)
-        approx = lin * nu + quad * np.abs(nu) * nu
-        size = float(np.linalg.norm(exact))
-        if size > 0.0:
-            worst = max(worst, float(np.linalg.norm(exact - approx)) / size)
-    return worst
+    damping = None
+    if len(own) == 1:
+        damping = own[0]
+    elif own:
+        damping = {
+            "kind": "diagonal",
+            "linear": sum(np.asarray(d["linear"], dtype=float) for d in own),
+            "quadratic": sum(np.asarray(d["quadratic"], dtype=float) for d in own),
+        }
+    return damping, attached
 
 
 def _ode_offsets(
@@ -1775,6 +1746,8 @@ def parse_urdf(
             link["damping"] = {
                 k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in lumped["damping"].items()
             }
+        if lumped["attached"]:
+            link["attached"] = lumped["attached"]
         links.append(link)
         for name, (R, p) in cluster.members.items():
             if name == rep:
@@ -2006,6 +1979,38 @@ def spec_from_urdf(
 _NO_VELOCITY_LIMIT = 1.0e9
 
 
+def _attached_bodies(spec: Mapping) -> list[tuple[str, str, list, list, Mapping, bool]]:
+    """``(link, urdf_name, xyz, rpy, damping, new_link)`` of every attached body: written as
+    the frame of the same name and pose when there is one, else as a new massless link on a
+    fixed joint; its damping goes to the sidecar under that name."""
+    frames = {f["name"]: f for f in spec.get("frames", []) or []}
+    taken = {link["name"] for link in spec["links"]} | set(frames)
+    out = []
+    for link in spec["links"]:
+        for k, a in enumerate(link.get("attached", []) or []):
+            xyz = [float(x) for x in a.get("xyz", [0, 0, 0])]
+            rpy = [float(x) for x in a.get("rpy", [0, 0, 0])]
+            name = a.get("name")
+            f = frames.get(name) if name else None
+            if (
+                f is not None
+                and f["link"] == link["name"]
+                and np.allclose(f.get("xyz", [0, 0, 0]), xyz, rtol=0, atol=1e-15)
+                and np.allclose(rpy_matrix(f.get("rpy", [0, 0, 0])), rpy_matrix(rpy), rtol=0, atol=1e-15)
+            ):
+                out.append((link["name"], name, xyz, rpy, a["damping"], False))
+                continue
+            base = name if name and name not in taken else f"{link['name']}_attached_{k}"
+            new = base
+            i = 1
+            while new in taken:
+                new = f"{base}_{i}"
+                i += 1
+            taken.add(new)
+            out.append((link["name"], new, xyz, rpy, a["damping"], True))
+    return out
+
+
 def urdf_string(spec: Mapping, name: str = "uvms") -> str:
     """The URDF of a schema dict: links with principal-axis inertials, continuous joints,
     extra frames as massless links on fixed joints. Hydrodynamics go to the sidecar."""
@@ -2040,13 +2045,18 @@ def urdf_string(spec: Mapping, name: str = "uvms") -> str:
                 f'    <limit effort="{_fmt(joint["effort"])}" velocity="{_fmt(_NO_VELOCITY_LIMIT)}"/>'
             )
         lines.append("  </joint>")
-    for f in spec.get("frames", []) or []:
+    placed = [
+        (f["name"], f["link"], f.get("xyz", [0, 0, 0]), f.get("rpy", [0, 0, 0]))
+        for f in spec.get("frames", []) or []
+    ]
+    placed += [(n, link, xyz, rpy) for link, n, xyz, rpy, _, new_link in _attached_bodies(spec) if new_link]
+    for fname, flink, xyz, rpy in placed:
         lines += [
-            f'  <link name="{f["name"]}"/>',
-            f'  <joint name="{f["name"]}_fixed" type="fixed">',
-            f'    <parent link="{f["link"]}"/>',
-            f'    <child link="{f["name"]}"/>',
-            f'    <origin xyz="{_vec(f.get("xyz", [0, 0, 0]))}" rpy="{_vec(f.get("rpy", [0, 0, 0]))}"/>',
+            f'  <link name="{fname}"/>',
+            f'  <joint name="{fname}_fixed" type="fixed">',
+            f'    <parent link="{flink}"/>',
+            f'    <child link="{fname}"/>',
+            f'    <origin xyz="{_vec(xyz)}" rpy="{_vec(rpy)}"/>',
             "  </joint>",
         ]
     lines.append("</robot>")
@@ -2089,6 +2099,14 @@ def sidecar_string(spec: Mapping) -> str:
                 for k, v in damping.items()
             }
             lines.append(f"damping = {_toml_value(d)}")
+        lines.append("")
+    for _, fname, _, _, damping, _ in _attached_bodies(spec):
+        lines.append(f'[links."{fname}"]  # an attached body (api.md, attached)')
+        d = {
+            k: (np.asarray(v, dtype=float).tolist() if isinstance(v, (list, np.ndarray)) else v)
+            for k, v in damping.items()
+        }
+        lines.append(f"damping = {_toml_value(d)}")
         lines.append("")
     for t in spec.get("thrusters", []) or []:
         lines += [

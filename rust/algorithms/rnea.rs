@@ -15,6 +15,7 @@
 //! + d_i(V_r,i) - w_i`; the first three of these are "coriolis", `d_i` is "damping".
 use crate::data::Data;
 use crate::hydro::current::{inertial_wrench, link_current, Flow};
+use crate::hydro::damping::attached_wrench;
 use crate::hydro::restoring::external_wrench;
 use crate::model::Model;
 use crate::spatial::{crf, crm_angular, V6};
@@ -94,6 +95,9 @@ pub fn rnea_in(
                     if let Some(d) = &link.damping {
                         f += d.wrench(&V);
                     }
+                    if !link.attached.is_empty() {
+                        f += attached_wrench(&link.attached, &V);
+                    }
                 }
             }
             Some(fl) => {
@@ -106,6 +110,9 @@ pub fn rnea_in(
                 if terms.damping {
                     if let Some(d) = &link.damping {
                         f += d.wrench(&Vr);
+                    }
+                    if !link.attached.is_empty() {
+                        f += attached_wrench(&link.attached, &Vr);
                     }
                 }
             }

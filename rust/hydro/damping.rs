@@ -1,8 +1,36 @@
 //! Damping wrenches `D(nu) nu` of one link, at its origin in link axes (eelume.md, "Damping,
 //! per link"; api.md damping forms).
 use crate::error::{Error, Result};
-use crate::spatial::V6;
+use crate::spatial::{Xform, V6};
 use crate::spec::DampingSpec;
+
+/// A body rigidly attached to a link (api.md, `attached`): its damping at its own frame `F`,
+/// placed by `X_LF` in the link. Its wrench on the link is `X^T d(X nu)`: the frame's own
+/// velocity `X nu`, its damping there, and the wrench moved back to the link origin. This
+/// is exact for any damping form, where one diagonal at the link origin is not
+/// (docs/urdf.md, fixed joints).
+#[derive(Clone, Debug)]
+pub struct Attached {
+    pub X_LF: Xform,
+    pub damping: Damping,
+}
+
+/// `sum_k X_k^T d_k(X_k nu)`: the damping wrenches of a link's attached bodies, at the link
+/// origin in link axes, for the link's body velocity `nu`. A separate function, so that the
+/// damping sum of the algorithms adds it only for links that have attached bodies (and the
+/// arithmetic of every other link stays as it was, bit for bit).
+///
+/// Its derivative in `nu`, for an implicit integrator, is `sum_k X_k^T (d d_k / d v)(X_k nu)
+/// X_k`: the attached damping's own Jacobian, moved by the same congruence.
+#[inline]
+pub fn attached_wrench(attached: &[Attached], nu: &V6) -> V6 {
+    let mut f = V6::zeros();
+    for a in attached {
+        let v = a.X_LF.motion_to_child(nu);
+        f += a.X_LF.force_to_parent(&a.damping.wrench(&v));
+    }
+    f
+}
 
 #[derive(Clone, Debug)]
 pub enum Damping {
@@ -197,5 +225,33 @@ mod tests {
                 assert!((g - x).abs() <= 1e-14 * scale, "case {i}: {g} vs {x}");
             }
         }
+    }
+
+    /// `attached_wrench` against the 6x6 motion transform written out, `X^T d(X nu)`.
+    #[test]
+    fn attached_wrench_is_the_congruence_of_the_frame_damping() {
+        use crate::spatial::{rpy, V3};
+        use nalgebra::Matrix6;
+        let spec = DampingSpec::Diagonal {
+            linear: [1.0, 2.0, 3.0, 0.4, 0.5, 0.6],
+            quadratic: [10.0, 20.0, 30.0, 4.0, 5.0, 6.0],
+        };
+        let d = Damping::new(&spec, 1000.0, "d").unwrap();
+        let (R, p) = (rpy(0.3, -0.5, 1.1), V3::new(0.9, -0.2, 0.4));
+        let a = Attached { X_LF: Xform::new(R, p), damping: d.clone() };
+        let S = p.cross_matrix();
+        let mut X = Matrix6::<f64>::zeros();
+        X.fixed_view_mut::<3, 3>(0, 0).copy_from(&R.transpose());
+        X.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-R.transpose() * S));
+        X.fixed_view_mut::<3, 3>(3, 3).copy_from(&R.transpose());
+        for nu in [V6::new(0.3, -0.2, 0.4, 0.1, 0.5, -0.6), V6::new(-1.0, 0.0, 0.2, 0.0, -0.3, 0.0)] {
+            let want = X.transpose() * d.wrench(&(X * nu));
+            let got = attached_wrench(std::slice::from_ref(&a), &nu);
+            assert!((got - want).amax() <= 1e-13 * want.amax().max(1.0), "{got} vs {want}");
+        }
+        // At the origin with the same axes it is the damping itself.
+        let at_origin = Attached { X_LF: Xform::default(), damping: d.clone() };
+        let nu = V6::new(0.3, -0.2, 0.4, 0.1, 0.5, -0.6);
+        assert_eq!(attached_wrench(&[at_origin], &nu), d.wrench(&nu));
     }
 }

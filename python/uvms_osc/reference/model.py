@@ -94,6 +94,9 @@ class _Link:
     damping: dict | None
     M_L: np.ndarray  # M_RB + M_A
     effort: float | None = None  # joint motor limit |tau_j| <= effort (N m); None: unlimited
+    # Rigidly attached bodies (api.md, ``attached``): ``(X_FL, damping, given)`` each, with
+    # ``X_FL`` the motion transform from the link origin to the body's frame F.
+    attached: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -148,7 +151,9 @@ _LINK_KEYS = {
     "cob",
     "added_mass",
     "damping",
+    "attached",
 }
+_ATTACHED_KEYS = {"name", "xyz", "rpy", "damping"}
 _JOINT_KEYS = {"axis", "xyz", "rpy", "effort"}
 _FRAME_KEYS = {"name", "link", "xyz", "rpy"}
 # An optional name is accepted, unused; the limits and the lag are optional (unlimited, none).
@@ -243,6 +248,34 @@ def _added_mass(value: Any, path: str) -> np.ndarray:
     return M_A
 
 
+def _attached(value: Any, path: str) -> tuple:
+    """A link's rigidly attached bodies: ``(X_FL, damping, given)`` per body, where ``X_FL``
+    maps the link's velocity to the body frame's, ``v_F = R^T (v + w x p)``, ``w_F = R^T w``."""
+    if value is None:
+        return ()
+    if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, Sequence):
+        raise ModelError(f"{path}: expected a list of {{xyz, rpy, damping}} tables")
+    out = []
+    for k, item in enumerate(value):
+        where = f"{path}[{k}]"
+        if not isinstance(item, Mapping):
+            raise ModelError(f"{where}: expected a table (dict), got {type(item).__name__}")
+        _check_keys(item, _ATTACHED_KEYS, where)
+        xyz = _array(item.get("xyz", [0.0, 0.0, 0.0]), (3,), f"{where}.xyz")
+        rpy = _array(item.get("rpy", [0.0, 0.0, 0.0]), (3,), f"{where}.rpy")
+        damping = _damping(_require(item, "damping", where), f"{where}.damping")
+        R = rpy_matrix(rpy)
+        X_FL = np.zeros((6, 6))
+        X_FL[:3, :3] = R.T
+        X_FL[:3, 3:] = -R.T @ skew(xyz)
+        X_FL[3:, 3:] = R.T
+        given = {"xyz": xyz.tolist(), "rpy": rpy.tolist()}
+        if item.get("name") is not None:
+            given = {"name": str(item["name"]), **given}
+        out.append((X_FL, damping, given))
+    return tuple(out)
+
+
 def _damping(value: Any, path: str) -> dict | None:
     if value is None:
         return None
@@ -334,6 +367,7 @@ def _parse_links(links: Any) -> list[_Link]:
         cob = _array(d.get("cob", [0.0, 0.0, 0.0]), (3,), f"{path}.cob")
         M_A = _added_mass(d.get("added_mass"), f"{path}.added_mass")
         damping = _damping(d.get("damping"), f"{path}.damping")
+        attached = _attached(d.get("attached"), f"{path}.attached")
 
         out.append(
             _Link(
@@ -352,6 +386,7 @@ def _parse_links(links: Any) -> list[_Link]:
                 damping=damping,
                 M_L=rigid_body_inertia(mass, com, inertia) + M_A,
                 effort=effort,
+                attached=attached,
             )
         )
         index[name] = i
@@ -527,6 +562,16 @@ class Model:
                 d["damping"] = {
                     k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in link.damping.items()
                 }
+            if link.attached:
+                d["attached"] = [
+                    {
+                        **given,
+                        "damping": {
+                            k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in dmp.items()
+                        },
+                    }
+                    for _, dmp, given in link.attached
+                ]
             links.append(d)
         return {
             "gravity": self._gravity.tolist(),
@@ -854,7 +899,13 @@ class Model:
         return C
 
     def _link_damping(self, link: _Link, nu: np.ndarray) -> np.ndarray:
-        d = link.damping
+        f = self._damping_form(link.damping, nu)
+        for X_FL, d, _ in link.attached:
+            # an attached body: its own velocity at its own frame, its wrench moved back
+            f = f + X_FL.T @ self._damping_form(d, X_FL @ nu)
+        return f
+
+    def _damping_form(self, d: dict | None, nu: np.ndarray) -> np.ndarray:
         if d is None:
             return np.zeros(6)
         if d["kind"] == "slender_cylinder":
@@ -874,7 +925,7 @@ class Model:
     def _damping_forces(self, kin: _Kinematics, zeta: np.ndarray) -> np.ndarray:
         d = np.zeros(self.nv)
         for link, J_L in zip(self._links, kin.J):
-            if link.damping is not None:
+            if link.damping is not None or link.attached:
                 d += J_L.T @ self._link_damping(link, J_L @ zeta)
         return d
 
@@ -946,7 +997,7 @@ class Model:
                 - M_A @ nu_c_dot
                 - froude_krylov_wrench(link.volume, link.cob, R, a_c, self._rho)
             )
-            if link.damping is not None:
+            if link.damping is not None or link.attached:
                 wrench = wrench + self._link_damping(link, nu_r)
             n += kin.J[L].T @ wrench
         return n

@@ -231,6 +231,7 @@ pub fn random_spec(rng: &mut Rng, n_links: usize, chain: bool) -> ModelSpec {
             cob: rng.v3(-0.2, 0.2),
             added_mass: if rng.below(5) == 0 { None } else { Some(random_added_mass(rng, mass)) },
             damping,
+            attached: Vec::new(),
         });
     }
     let frames = (0..2)
