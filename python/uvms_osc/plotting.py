@@ -45,8 +45,13 @@ _LABELS = {
 }
 
 
-def _shade_rank_loss(ax, res, task=1):
-    """Grey background where the task has lost rank."""
+#: the task whose rank loss the figures shade (``study_figures(tasks=...)`` sets it per call)
+_RANK_TASK = [1]
+
+
+def _shade_rank_loss(ax, res, task=None):
+    """Grey background where the task (default: the study's rank task) has lost rank."""
+    task = _RANK_TASK[0] if task is None else task
     rank = res.tasks[task].rank
     full = res.tasks[task].dim
     lost = rank < full
@@ -69,16 +74,28 @@ def _save(fig, path, dpi=110):
     return path
 
 
-def plot_references(res, path, others=None, reach=3.30, reach_distances=None, reach_label="base origin"):
+def plot_references(
+    res,
+    path,
+    others=None,
+    reach=3.30,
+    reach_distances=None,
+    reach_label="base origin",
+    tasks=(0, 1),
+    labels=("base", "end-effector"),
+):
     """Fig. 3: desired base and end-effector trajectories; the distance between them.
 
     ``reach_distances`` (run name -> (K,) array) replaces the base-origin distances by
-    distances from another point (e.g. a shoulder axis), labelled ``reach_label``.
+    distances from another point (e.g. a shoulder axis), labelled ``reach_label``. ``tasks``:
+    the indices of the two tasks to draw (a base and an end-effector task), ``labels`` their
+    names; ``reach=None`` draws no reach line.
     """
-    base, ee = res.tasks[0], res.tasks[1]
+    i_base, i_ee = tasks
+    base, ee = res.tasks[i_base], res.tasks[i_ee]
     t = res.t
     fig, axs = plt.subplots(3, 2, figsize=(11, 9), sharex=False)
-    for col, (rec, title) in enumerate(((base, "base"), (ee, "end-effector"))):
+    for col, (rec, title) in enumerate(((base, labels[0]), (ee, labels[1]))):
         ax = axs[0, col]
         for j in range(3):
             ax.plot(t, rec.reference[:, j], label=_XYZ[j])
@@ -98,8 +115,8 @@ def plot_references(res, path, others=None, reach=3.30, reach_distances=None, re
         ax.set_xlabel("t (s)")
         ax.legend(loc="best", fontsize=8)
     ax = axs[2, 0]
-    ax.plot(base.reference[:, 0], base.reference[:, 1], label="base (desired)")
-    ax.plot(ee.reference[:, 0], ee.reference[:, 1], label="end-effector (desired)")
+    ax.plot(base.reference[:, 0], base.reference[:, 1], label=f"{labels[0]} (desired)")
+    ax.plot(ee.reference[:, 0], ee.reference[:, 1], label=f"{labels[1]} (desired)")
     ax.set_xlabel("x (m, north)")
     ax.set_ylabel("y (m, east)")
     ax.set_title("top view")
@@ -113,10 +130,11 @@ def plot_references(res, path, others=None, reach=3.30, reach_distances=None, re
         if reach_distances is not None:
             d = reach_distances[name]
         else:
-            d = np.linalg.norm(r.tasks[1].value[:, :3] - r.tasks[0].value[:, :3], axis=1)
+            d = np.linalg.norm(r.tasks[i_ee].value[:, :3] - r.tasks[i_base].value[:, :3], axis=1)
         ax.plot(r.t, d, label=f"actual, {_LABELS.get(name, name)}", lw=1)
-    ax.axhline(reach, color="r", ls="--", lw=1, label=f"reach {reach:.2f} m")
-    ax.set_title(f"distance {reach_label} - end-effector")
+    if reach is not None:
+        ax.axhline(reach, color="r", ls="--", lw=1, label=f"reach {reach:.2f} m")
+    ax.set_title(f"distance {reach_label} - {labels[1]}")
     ax.set_ylabel("m")
     ax.set_xlabel("t (s)")
     ax.legend(fontsize=8)
@@ -183,7 +201,7 @@ def plot_task_errors(results: dict, task: int, path, title: str):
             ax.set_ylabel(unit)
             ax.grid(alpha=0.3)
             ax.legend(fontsize=8, loc="best")
-        axs[1, c].set_xlabel(f"t (s)  (grey: m_2 < {res.tasks[1].dim})")
+        axs[1, c].set_xlabel(f"t (s)  (grey: m_{_RANK_TASK[0] + 1} < {res.tasks[_RANK_TASK[0]].dim})")
     # same y-limits across runs, row by row
     for r in range(2):
         lo = min(ax.get_ylim()[0] for ax in axs[r])
@@ -215,7 +233,10 @@ def plot_forces(results: dict, path):
                 pad = 0.2 * (hi - lo + 1e-9)
                 ax.set_ylim(lo - pad, hi + pad)
     for ax in axs[-1]:
-        ax.set_xlabel(f"t (s)  (grey: m_2 < {res.tasks[1].dim}; y-limits clip the 0.5 % extremes)")
+        ax.set_xlabel(
+            f"t (s)  (grey: m_{_RANK_TASK[0] + 1} < {res.tasks[_RANK_TASK[0]].dim}; "
+            "y-limits clip the 0.5 % extremes)"
+        )
     return _save(fig, path)
 
 
@@ -335,7 +356,7 @@ def plot_actuator_commands(results: dict, path):
             ax.grid(alpha=0.3)
             ax.legend(fontsize=7, ncol=8, loc="lower left")
     for ax in axs[-1]:
-        ax.set_xlabel("t (s)  (thick: delivered; thin: commanded; dashed: limits; grey: m_2 < 6)")
+        ax.set_xlabel("t (s)  (thick: delivered; thin: commanded; dashed: limits; grey: rank lost)")
     return _save(fig, path)
 
 
@@ -358,18 +379,33 @@ def plot_tau_jumps(results: dict, path):
         ax.set_ylabel("|Δτ|∞ (N, N m)")
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=8)
-    axs[-1, 0].set_xlabel("t (s)  (grey: m_2 < 6 in the hard run)")
+    axs[-1, 0].set_xlabel("t (s)  (grey: the rank task's rank lost in the hard run)")
     return _save(fig, path)
 
 
 def study_figures(
-    results: dict, out_dir: str, reach=3.30, reach_distances=None, reach_label="base origin"
+    results: dict,
+    out_dir: str,
+    reach=3.30,
+    reach_distances=None,
+    reach_label="base origin",
+    tasks=(0, 1),
+    labels=("base", "end-effector"),
 ) -> list:
     """All study figures for a dict ``run name -> SimulationResult``; returns the paths.
 
-    ``reach``, ``reach_distances``, ``reach_label``: see :func:`plot_references` (the
-    defaults are the Eelume study's).
+    ``reach``, ``reach_distances``, ``reach_label``, ``tasks``, ``labels``: see
+    :func:`plot_references`; the second of ``tasks`` is the rank task whose rank loss is
+    shaded. The study engine passes its study's (``uvms_osc.studies.engine.study_figures``).
     """
+    _RANK_TASK[0] = int(tasks[1])
+    try:
+        return _study_figures(results, out_dir, reach, reach_distances, reach_label, tasks, labels)
+    finally:
+        _RANK_TASK[0] = 1
+
+
+def _study_figures(results, out_dir, reach, reach_distances, reach_label, tasks, labels) -> list:
     paths = []
     main = {k: results[k] for k in ("pd", "gsta") if k in results} or dict(results)
     first = next(iter(main.values()))
@@ -381,11 +417,13 @@ def study_figures(
             reach=reach,
             reach_distances=reach_distances,
             reach_label=reach_label,
+            tasks=tasks,
+            labels=labels,
         )
     )
-    paths.append(plot_task_errors(main, 0, os.path.join(out_dir, "fig4_base_errors.png"), "base"))
+    paths.append(plot_task_errors(main, tasks[0], os.path.join(out_dir, "fig4_base_errors.png"), labels[0]))
     paths.append(
-        plot_task_errors(main, 1, os.path.join(out_dir, "fig5_end_effector_errors.png"), "end-effector")
+        plot_task_errors(main, tasks[1], os.path.join(out_dir, "fig5_end_effector_errors.png"), labels[1])
     )
     paths.append(
         plot_forces(
