@@ -1,8 +1,9 @@
 """Command line.
 
-- ``uvms-osc reproduce --out DIR [--scenario eelume|bluerov2-alpha] [--t-final T]
-  [--backend rust|reference|auto] [--animate] [--actuators] [--rank-transition hard|smooth]``:
-  a study, its summary.json, runs, figures (the last two flags: the Eelume study only).
+- ``uvms-osc reproduce --out DIR [--study NAME|FILE] [--set KEY=VALUE] [--t-final T] [--dt DT]
+  [--backend rust|reference|auto] [--animate] [--actuators] [--rank-transition hard|smooth]
+  [--jobs N]``: a study (a study file, docs/study-file.md, or a shipped one; ``--scenario`` is
+  the old name of ``--study``), its summary.json, runs, figures (:func:`uvms_osc.studies.run`).
 - ``uvms-osc animate RUN --out FILE.gif|FILE.mp4 [--fps 25] [--every K]``: 3-D playback of a
   saved run (``RUN`` is the prefix of ``RUN.npz``/``RUN.json``, e.g. ``DIR/runs/gsta``).
 - ``uvms-osc robustness --cases N --scales S... --out DIR [...]``: a robustness campaign
@@ -28,57 +29,69 @@ def _parser() -> argparse.ArgumentParser:
     )
     r.add_argument("--out", required=True, help="output directory")
     r.add_argument(
+        "--study",
         "--scenario",
-        choices=SCENARIOS,
+        dest="study",
         default="eelume",
-        help="eelume (the seed's study, default) or bluerov2-alpha (docs/bluerov2_alpha.md)",
+        help="a study file (docs/study-file.md) or a shipped study: eelume (the seed's, default), "
+        "bluerov2-alpha (docs/bluerov2_alpha.md); --scenario is the old name",
     )
     r.add_argument(
-        "--t-final", type=float, default=None, help="simulated time, s (default: the scenario's: 60, 50)"
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a key of the study file, e.g. --set run.dt=0.005 (repeatable; VALUE is TOML)",
     )
-    r.add_argument(
-        "--dt", type=float, default=None, help="step, s (default: the scenario's: 0.01 the paper's, 0.002)"
-    )
+    r.add_argument("--t-final", type=float, default=None, help="simulated time, s (default: the study's)")
+    r.add_argument("--dt", type=float, default=None, help="integration step, s (default: the study's)")
     r.add_argument(
         "--backend",
         choices=("rust", "reference", "auto"),
         default="auto",
         help="model/controller implementation (auto = rust, the compiled core)",
     )
-    r.add_argument("--integrator", choices=("euler", "rk4", "euler_exp"), default="euler")
+    r.add_argument(
+        "--integrator",
+        choices=("euler", "rk4", "euler_exp"),
+        default=None,
+        help="the plant's integrator (default: the study's)",
+    )
     r.add_argument(
         "--runs",
-        default="pd,gsta,pd_perfect,gsta_perfect",
-        help="comma-separated subset of pd,gsta,pd_perfect,gsta_perfect",
+        default=None,
+        help="comma-separated runs: LAW, LAW_perfect, LAW_actuated, LAW_hard for the study's laws "
+        "(default: every law, then every law on the perfect model)",
     )
     r.add_argument(
         "--rank-threshold",
         type=float,
         default=None,
-        help="eigenvalue threshold eps_i of Phi_i (default: the study's)",
+        help="eigenvalue threshold eps_i of Phi_i, every task (default: the study's)",
     )
     r.add_argument(
         "--diagnostics-every",
         type=int,
         default=None,
-        help="record the eq. (22) decomposition every N steps (0: off; default 10, or 50 for bluerov2-alpha)",
+        help="record the eq. (22) decomposition every N steps (0: off; default: the study's)",
     )
     r.add_argument(
         "--actuators",
         action="store_true",
-        help="add the runs pd_actuated and gsta_actuated: tau through the thruster allocator "
-        "(the vehicle's thrust and joint-effort limits) and the thruster lag",
+        help="add the runs LAW_actuated: tau through the thruster allocator (the vehicle's thrust "
+        "and joint-effort limits) and the thruster lag (a study whose vehicle has thrusters)",
     )
     r.add_argument(
         "--rank-transition",
         choices=("hard", "smooth"),
-        default="hard",
+        default=None,
         help="hard: the paper's eigenvalue threshold (default); smooth: a C1 blend of each "
-        "eigen-direction (adds pd_hard and gsta_hard for comparison)",
+        "eigen-direction (adds LAW_hard for comparison; a vehicle with joints)",
     )
-    r.add_argument("--jobs", type=int, default=1, help="parallel processes for the runs (eelume)")
+    r.add_argument("--jobs", type=int, default=1, help="parallel processes for the runs (default 1)")
     r.add_argument("--no-figures", action="store_true", help="skip the figures")
-    r.add_argument("--animate", action="store_true", help="also write pd.gif and gsta.gif (3-D playback)")
+    r.add_argument("--animate", action="store_true", help="also write a GIF of the study's animated runs")
     a = sub.add_parser("animate", help="3-D playback of a saved run as GIF or MP4")
     a.add_argument("run", help="prefix of a saved run (RUN.npz, RUN.json), e.g. DIR/runs/gsta")
     a.add_argument("--out", required=True, help="output file, .gif (Pillow) or .mp4 (imageio-ffmpeg)")
@@ -243,47 +256,9 @@ def main(argv=None) -> int:
             print(f"uvms-osc: error: {exc}", file=sys.stderr)
             return 2
     if args.command == "reproduce":
-        runs = tuple(s.strip() for s in args.runs.split(",") if s.strip())
         try:
-            if args.scenario == "bluerov2-alpha":
-                from .study_bluerov2_alpha import reproduce as reproduce_bluerov2_alpha
-
-                if args.actuators or args.rank_transition != "hard":
-                    raise ValueError("--actuators and --rank-transition: the Eelume study only")
-
-                reproduce_bluerov2_alpha(
-                    args.out,
-                    t_final=args.t_final,
-                    dt=args.dt,
-                    backend=args.backend,
-                    integrator=args.integrator,
-                    runs=runs,
-                    rank_threshold=args.rank_threshold,
-                    diagnostics_every=50 if args.diagnostics_every is None else args.diagnostics_every,
-                    figures=not args.no_figures,
-                    animate=args.animate,
-                )
-                return 0
-            from .scenarios.eelume_study import STUDY_RANK_THRESHOLD
-            from .study import reproduce
-
-            reproduce(
-                args.out,
-                t_final=60.0 if args.t_final is None else args.t_final,
-                dt=0.01 if args.dt is None else args.dt,
-                backend=args.backend,
-                integrator=args.integrator,
-                runs=runs,
-                rank_threshold=STUDY_RANK_THRESHOLD if args.rank_threshold is None else args.rank_threshold,
-                diagnostics_every=10 if args.diagnostics_every is None else args.diagnostics_every,
-                figures=not args.no_figures,
-                jobs=args.jobs,
-                actuators=args.actuators,
-                rank_transition=args.rank_transition,
-            )
-            if args.animate:
-                _study_gifs(args.out, runs)
-        except (RuntimeError, ValueError) as exc:
+            _reproduce(args)
+        except (RuntimeError, ValueError, TypeError, OSError) as exc:
             print(f"uvms-osc: error: {exc}", file=sys.stderr)
             return 2
         return 0
@@ -296,22 +271,42 @@ def main(argv=None) -> int:
     return 1  # pragma: no cover
 
 
-def _study_gifs(out_dir: str, runs) -> list:
-    """``pd.gif`` and ``gsta.gif`` of the Eelume study's saved runs (0.5 s a frame, 10 fps)."""
-    import os
+def _reproduce(args) -> dict:
+    """``uvms-osc reproduce``: the study with the flags layered over it as overrides (a flag
+    given is honoured even when falsy: ``--t-final 0`` is a run of no steps, ``--dt 0`` an
+    error)."""
+    from . import studies
 
-    from . import eelume
-    from .animation import animate
-    from .simulation import SimulationResult
-
-    paths = []
-    for run in [r for r in ("pd", "gsta") if r in runs]:
-        res = SimulationResult.load(os.path.join(out_dir, "runs", run))
-        every = max(1, int(round(0.5 / float(res.t[1] - res.t[0]))))
-        path = os.path.join(out_dir, f"{run}.gif")
-        animate(res, eelume.model(), path, fps=10, every=every, title=f"Eelume, {run}")
-        paths.append(path)
-    return paths
+    run: dict = {}
+    for key, value in (
+        ("t_final", args.t_final),
+        ("dt", args.dt),
+        ("integrator", args.integrator),
+        ("rank_threshold", args.rank_threshold),
+    ):
+        if value is not None:
+            run[key] = value
+    overrides: list = list(args.overrides)
+    if run:
+        overrides.append({"run": run})
+    spec = studies.load(args.study, overrides)
+    runs = None if args.runs is None else tuple(s.strip() for s in args.runs.split(",") if s.strip())
+    if args.diagnostics_every is not None and args.diagnostics_every < 0:
+        raise ValueError(f"--diagnostics-every: expected an integer >= 0, got {args.diagnostics_every}")
+    if args.jobs < 1:
+        raise ValueError(f"--jobs: expected an integer >= 1, got {args.jobs}")
+    return studies.run(
+        spec,
+        runs=runs,
+        out=args.out,
+        backend=args.backend,
+        jobs=args.jobs,
+        figures=False if args.no_figures else None,
+        animate=args.animate,
+        actuators=True if args.actuators else None,
+        rank_transition=args.rank_transition,
+        diagnostics_every=args.diagnostics_every,
+    )
 
 
 if __name__ == "__main__":  # pragma: no cover

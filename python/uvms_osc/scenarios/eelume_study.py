@@ -1,45 +1,20 @@
-"""The seed's simulation study (Sec. 5) on the Eelume vehicle: tasks, references, laws.
+"""Deprecated: the Eelume study's scenario, now the shipped study file
+``uvms_osc/studies/data/eelume.toml`` built by :func:`uvms_osc.studies.scenario`.
 
-Tasks, highest priority first: the base (tail) pose, the end-effector (head tip) pose,
-and the joint rates (damping only, ``a_3 = -10 theta_dot``).
-
-The paper does not print its references (its Fig. 3), only what they do: the two pose
-tasks are compatible from the S-shape start, then the end-effector is asked too far from
-the base, so that ``m_2`` drops below 6 a little before ``t = 40 s``; 60 s in all. The
-references below are designed to do that (``docs/study.md`` has the evidence). All are
-:class:`~uvms_osc.trajectories.MinJerkWaypoints` (rest-to-rest quintic segments).
-
-*Base* (:data:`BASE_WAYPOINTS`, inertial NED, rpy in rad), then at rest:
-
-    t =  0 s   p = (0, 0, 0)          rpy = (0, 0, 0)
-    t = 20 s   p = (1.5, 0.5, 0.5)    rpy = (0, 0, 0.3)    (forward, right, 0.5 m deeper, yaw)
-
-*End-effector* (:func:`end_effector_waypoints`):
-
-    t =  0 s   the S-shape head-tip pose (2.35 m from the base origin)
-    t = 20 s   the same pose carried rigidly with the base reference (compatible tasks)
-    t = 23.5 s (EE_PULL_START) the same, at rest
-    t = 43.5 s (EE_PULL_END)   p_base + R_base (3.5, 0, 0) with the base attitude:
-               0.2 m beyond the straight reach of 3.30 m (EE_FAR_DISTANCE = 3.5 m)
-
-then at rest. With eps_i = 5e-3 (:data:`STUDY_RANK_THRESHOLD`) a controller that tracks
-the references (GSTA on the perturbed plant, or either law with the perfect model) loses
-the end-effector x direction at t = 38.5 s and roll at 38.9 s (m_2: 6 -> 5 -> 4).
-
-The end-effector poses are built from the model's kinematics at the initial state, so
-the initial errors are zero for either backend.
+What replaces what: :func:`eelume_study` -> ``uvms_osc.studies.scenario(
+uvms_osc.studies.load("eelume", overrides), model)``; the constants below are read from that
+file (it is their one source); the paper's end-effector reference is the study reference
+builder ``carry_then_reach`` (:mod:`uvms_osc.studies.references`). The robustness campaigns
+and the tests still import this module; it stays until they port to the study engine.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
-import numpy as np
-
-from .. import quaternion as quat
-from ..control.laws import GSTA, PD
+from ..studies import load as _load
+from ..studies import scenario as _scenario
+from ..studies.build import Scenario
 from ..tasks import FrameTask, JointTask
-from ..trajectories import JointReference, MinJerkWaypoints
+from ..trajectories import MinJerkWaypoints
 
 __all__ = [
     "KP",
@@ -56,67 +31,29 @@ __all__ = [
     "Scenario",
     "study_tasks",
     "base_trajectory",
-    "end_effector_waypoints",
     "pd_laws",
     "gsta_laws",
     "eelume_study",
 ]
 
-#: eelume.md, "The paper's controller settings": PD gains of tasks 1 and 2
-KP = (0.5, 0.5, 0.5, 1.0, 1.0, 1.0)
-KD = (5.0, 5.0, 5.0, 3.0, 3.0, 3.0)
-#: task 3, damping only
-KD_JOINTS = 10.0
-#: GSTA of tasks 1 and 2: A = B = I6, L = 1, Omega = I6 (not printed; the natural reading), eps
-GSTA_GAINS = {"A": 1.0, "B": 1.0, "L": 1.0, "Omega": 1.0, "eps": 0.01}
+_SPEC = _load("eelume", check=False)
+_PD, _GSTA = _SPEC.laws["pd"], _SPEC.laws["gsta"]
+_EE = _SPEC.references["end_effector"]
+_BASE = _SPEC.references["base"]
 
-#: (t [s], position [m], rpy [rad]) of the base reference
-BASE_WAYPOINTS = (
-    (0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)),
-    (20.0, (1.5, 0.5, 0.5), (0.0, 0.0, 0.3)),
+KP = tuple(_PD["base"]["kp"])
+KD = tuple(_PD["base"]["kd"])
+KD_JOINTS = float(_PD["posture"]["kd"])
+GSTA_GAINS = {k: v for k, v in _GSTA["base"].items() if k != "kind"}
+BASE_WAYPOINTS = tuple(
+    (t, tuple(p), tuple(r)) for t, p, r in zip(_BASE["times"], _BASE["positions"], _BASE["rpy"])
 )
-#: the end-effector leaves the S-shape pose at this time, s
-EE_PULL_START = 23.5
-#: and arrives at its too-far target at this time, s
-EE_PULL_END = 43.5
-#: distance of the too-far target from the base origin, along the base x-axis, m
-EE_FAR_DISTANCE = 3.5
-#: eigenvalue threshold eps_i for the study (see the controller docstring for units)
-STUDY_RANK_THRESHOLD = 5e-3
-#: widths of the smooth rank transition per task (``--rank-transition smooth``): base
-#: 5e-3..1e-2 (its smallest eigenvalue stays above 1.04e-2, so it is never blended),
-#: end-effector 5e-3..1.25e-2 (below its S-shape eigenvalues, >= 1.76e-2), joints
-#: 5e-3..0.13 (below its eigenvalues >= 0.14). The joint task's band is wide because the
-#: directions the end-effector task fades out reappear in ``Phi_3`` with eigenvalues that
-#: rise from 0 as ``(1 - h_2) sigma``: a narrow band there would switch them in within a few
-#: steps (docs/study.md, "Smooth rank transitions").
-STUDY_TRANSITION_WIDTHS = (1.0, 1.5, 25.0)
-#: Tikhonov weight of the study's allocation (N^-2 per unit command^2): it makes the
-#: 15-actuator, 14-DoF allocation unique (and so continuous in time) at a cost of about
-#: 1e-4 N in the residual of a reachable tau.
-STUDY_ALLOCATION_REGULARIZATION = 1e-6
-
-
-@dataclass
-class Scenario:
-    """Everything a run of the study needs except the plant, the controller and the laws."""
-
-    tasks: list
-    references: list
-    xi0: np.ndarray
-    zeta0: np.ndarray
-    t_final: float
-    dt: float
-    rank_threshold: float
-    waypoints: dict = field(default_factory=dict)
-
-    def laws(self, kind: str) -> list:
-        """Fresh task laws: ``"pd"`` or ``"gsta"`` (task 3 is always damping only)."""
-        if kind == "pd":
-            return pd_laws()
-        if kind == "gsta":
-            return gsta_laws()
-        raise ValueError(f"kind: expected 'pd' or 'gsta', got {kind!r}")
+EE_PULL_START = float(_EE["pull_start"])
+EE_PULL_END = float(_EE["pull_end"])
+EE_FAR_DISTANCE = float(_EE["far_distance"])
+STUDY_RANK_THRESHOLD = _SPEC.run.rank_threshold
+STUDY_TRANSITION_WIDTHS = tuple(_SPEC.run.transition_width)
+STUDY_ALLOCATION_REGULARIZATION = _SPEC.allocation["regularization"]
 
 
 def study_tasks() -> list:
@@ -125,90 +62,52 @@ def study_tasks() -> list:
 
 
 def pd_laws() -> list:
-    return [PD(KP, KD), PD(KP, KD), PD(0.0, KD_JOINTS)]
+    return Scenario([], [], None, None, 0.0, 0.0, None, law_sets=_SPEC.laws, roles=_SPEC.roles).laws("pd")
 
 
 def gsta_laws() -> list:
-    return [GSTA(**GSTA_GAINS), GSTA(**GSTA_GAINS), PD(0.0, KD_JOINTS)]
+    return Scenario([], [], None, None, 0.0, 0.0, None, law_sets=_SPEC.laws, roles=_SPEC.roles).laws("gsta")
 
 
 def base_trajectory(waypoints=BASE_WAYPOINTS) -> MinJerkWaypoints:
-    t = [w[0] for w in waypoints]
-    p = [w[1] for w in waypoints]
-    rpy = [w[2] for w in waypoints]
-    return MinJerkWaypoints(t, p, rpy)
+    return MinJerkWaypoints([w[0] for w in waypoints], [w[1] for w in waypoints], [w[2] for w in waypoints])
 
 
-def end_effector_waypoints(
-    p_ee0,
-    q_ee0,
-    base: MinJerkWaypoints,
-    pull_start=EE_PULL_START,
-    pull_end=EE_PULL_END,
-    far_distance=EE_FAR_DISTANCE,
-):
-    """Waypoint arrays ``(times, positions, quaternions)`` of the end-effector reference.
-
-    ``p_ee0``, ``q_ee0``: the end-effector pose at the initial state, whose base pose is the
-    first base waypoint. At every base waypoint time before ``pull_start``, and at
-    ``pull_start``, the end-effector pose is the initial one carried rigidly with the base
-    reference; at ``pull_end`` it is ``p_base + R_base (far_distance, 0, 0)`` with the base
-    attitude (the pose of the head tip of a straight vehicle ``far_distance`` long).
-    """
-    if not base.times[0] < pull_start < pull_end:
-        raise ValueError("expected first base waypoint time < pull_start < pull_end")
-    R_b0 = quat.to_matrix(base.quaternions[0])
-    p_rel = R_b0.T @ (np.asarray(p_ee0, dtype=float) - base.positions[0])  # tip in the base frame
-    q_rel = quat.multiply(quat.conjugate(base.quaternions[0]), np.asarray(q_ee0, dtype=float))
-
-    def carried(t, offset):
-        """End-effector pose at ``offset`` (base frame) of the base reference at ``t``."""
-        ref = base(t)
-        return ref.position + quat.to_matrix(ref.quaternion) @ offset, ref.quaternion
-
-    times = [t for t in base.times if t < pull_start] + [pull_start]
-    positions, quaternions = [], []
-    for t in times:
-        p, q_b = carried(t, p_rel)
-        positions.append(p)
-        quaternions.append(quat.multiply(q_b, q_rel))
-    p, q_b = carried(pull_end, np.array([far_distance, 0.0, 0.0]))
-    times.append(pull_end)
-    positions.append(p)
-    quaternions.append(q_b)
-    return np.array(times), np.array(positions), np.array(quaternions)
+def _scenario_overrides(
+    rank_threshold=None, base_waypoints=None, pull_start=None, pull_end=None, far_distance=None
+) -> dict:
+    over: dict = {}
+    if rank_threshold is not None:
+        over["run"] = {"rank_threshold": rank_threshold}
+    if base_waypoints is not None:
+        over["references"] = {
+            "base": {
+                "times": [float(w[0]) for w in base_waypoints],
+                "positions": [list(map(float, w[1])) for w in base_waypoints],
+                "rpy": [list(map(float, w[2])) for w in base_waypoints],
+            }
+        }
+    ee = {
+        k: float(v)
+        for k, v in (("pull_start", pull_start), ("pull_end", pull_end), ("far_distance", far_distance))
+        if v is not None
+    }
+    if ee:
+        over.setdefault("references", {})["end_effector"] = ee
+    return over
 
 
 def eelume_study(
     model,
     t_final: float = 60.0,
     dt: float = 0.01,
-    rank_threshold=STUDY_RANK_THRESHOLD,
-    base_waypoints=BASE_WAYPOINTS,
-    pull_start=EE_PULL_START,
-    pull_end=EE_PULL_END,
-    far_distance=EE_FAR_DISTANCE,
+    rank_threshold=None,
+    base_waypoints=None,
+    pull_start=None,
+    pull_end=None,
+    far_distance=None,
 ) -> Scenario:
     """The study scenario; ``model`` (either backend) supplies the initial end-effector pose."""
-    from .. import eelume
-
-    xi0, zeta0 = eelume.initial_state()
-    base = base_trajectory(base_waypoints)
-    if not (
-        np.allclose(xi0[0:3], base.positions[0]) and np.allclose(np.abs(xi0[3:7] @ base.quaternions[0]), 1.0)
-    ):
-        raise ValueError("base_waypoints: the first waypoint must be the initial base pose")
-    p_ee0, q_ee0 = model.frame_pose(xi0, "end_effector")
-    t_ee, p_ee, q_ee = end_effector_waypoints(p_ee0, q_ee0, base, pull_start, pull_end, far_distance)
-    ee = MinJerkWaypoints(t_ee, p_ee, q_ee)
-    joints = JointReference(eelume.THETA0)  # only theta_dot_d = 0 matters (kp = 0)
-    return Scenario(
-        tasks=study_tasks(),
-        references=[base, ee, joints],
-        xi0=xi0,
-        zeta0=zeta0,
-        t_final=float(t_final),
-        dt=float(dt),
-        rank_threshold=rank_threshold,
-        waypoints={"base": base.to_dict(), "end_effector": ee.to_dict()},
-    )
+    over = _scenario_overrides(rank_threshold, base_waypoints, pull_start, pull_end, far_distance)
+    over.setdefault("run", {}).update(t_final=t_final, dt=dt)
+    return _scenario(_load("eelume", over, check=False), model)
