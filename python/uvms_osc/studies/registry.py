@@ -84,7 +84,9 @@ def factory(category: str, kind: Any, path: str = "kind") -> Callable[..., Any]:
         ) from None
 
 
-def check_arguments(fn: Callable[..., Any], args: Mapping[str, Any], path: str, skip: int = 0) -> None:
+def check_arguments(
+    fn: Callable[..., Any], args: Mapping[str, Any], path: str, skip: int = 0, also: tuple = ("kind",)
+) -> None:
     """Raise ValueError naming ``path.key`` for an argument ``fn`` does not take, or a missing
     required one. ``skip`` leading positional parameters are supplied by the caller."""
     try:
@@ -97,7 +99,8 @@ def check_arguments(fn: Callable[..., Any], args: Mapping[str, Any], path: str, 
     names = {p.name for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
     for key in args:
         if key not in names:
-            raise ValueError(f"{path}.{key}: unknown key (known: {', '.join(sorted(names))})")
+            known = ", ".join([*also, *sorted(names)])
+            raise ValueError(f"{path}.{key}: unknown key (known: {known})")
     for p in params:
         if (
             p.default is p.empty
@@ -141,8 +144,22 @@ def _builtins() -> None:
         return JointTask(n_joints)
 
     def min_jerk_waypoints(times, positions, quaternions=None, rotation_vectors=None) -> MinJerkWaypoints:
-        # rotation_vectors are derived data in native_spec(); the constructor recomputes them
-        return MinJerkWaypoints(times, positions, quaternions)
+        """``MinJerkWaypoints`` from its ``native_spec()``: unit quaternions are kept as given
+        (the constructor's normalisation could move their last bit), and the derived
+        ``rotation_vectors`` are recomputed from them as the constructor does."""
+        import numpy as np
+
+        from .. import quaternion as quat
+
+        w = MinJerkWaypoints(times, positions, quaternions)
+        if quaternions is not None:
+            q = np.array(quaternions, dtype=float)
+            if q.shape == w.quaternions.shape and np.allclose(q, w.quaternions, rtol=0.0, atol=1e-12):
+                w.quaternions = q
+                w.rotation_vectors = np.array(
+                    [quat.log(quat.multiply(q[k + 1], quat.conjugate(q[k]))) for k in range(q.shape[0] - 1)]
+                ).reshape(-1, 3)
+        return w
 
     for kind, fn in (("frame", FrameTask), ("position", PositionTask), ("joint", joint_task)):
         register("task", kind, fn)

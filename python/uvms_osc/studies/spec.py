@@ -374,6 +374,13 @@ def _validate(data: dict, base_dir: str | None, source: str | None) -> StudySpec
         fam = [fam] if isinstance(fam, str) else fam
         if not isinstance(fam, list) or not all(isinstance(f, str) for f in fam):
             raise TypeError(f"plant.family: expected a family name or a list of them, got {fam!r}")
+        from ..robustness.sampling import FAMILIES
+
+        for i, f in enumerate(fam):
+            if f not in FAMILIES:
+                raise ValueError(
+                    f"plant.family[{i}]: unknown family {f!r} (known: {', '.join(sorted(FAMILIES))})"
+                )
         plant["family"] = fam
     plant["scale"] = _number(plant["scale"], "plant.scale", 0.0)
     if isinstance(plant["seed"], bool) or not isinstance(plant["seed"], int):
@@ -409,7 +416,7 @@ def _validate(data: dict, base_dir: str | None, source: str | None) -> StudySpec
         fn = factory("task", t["kind"], f"{p}.kind")
         from .registry import check_arguments
 
-        check_arguments(fn, {k: v for k, v in t.items() if k not in _TASK_KEYS}, p)
+        check_arguments(fn, {k: v for k, v in t.items() if k not in _TASK_KEYS}, p, also=_TASK_KEYS)
         if t.get("dim") is not None and (isinstance(t["dim"], bool) or not isinstance(t["dim"], int)):
             raise TypeError(f"{p}.dim: expected an integer, got {t['dim']!r}")
         tasks.append({"dim": None, **t})

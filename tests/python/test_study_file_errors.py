@@ -1,0 +1,104 @@
+"""Every bad study file gets an error that names the key's path (issue 16).
+
+Each row layers one mistake over the shipped Eelume study (``uvms_osc.studies.load(NAME,
+overrides)``) and expects a ValueError or TypeError whose message names where the mistake is.
+"""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+
+from uvms_osc import studies
+
+PD = {"kind": "pd", "kp": 1.0, "kd": 1.0}
+
+#: (overrides, the path the message must name, a word of the reason)
+ERRORS = [
+    ({"frobnicate": 1}, "frobnicate", "unknown key"),
+    ({"name": 3}, "name", "expected a string"),
+    ({"tasks[2]": {"frme": "x"}}, "tasks[2].frme", "unknown key"),
+    ({"tasks[1]": {"frame": "nose"}}, "tasks[1].frame", "no frame 'nose'"),
+    ({"tasks[0]": {"kind": "pose6"}}, "tasks[0].kind", "unknown task kind"),
+    ({"tasks[1]": {"role": "base"}}, "tasks[1].role", "used by another task"),
+    ({"tasks[0]": {"dim": 3}}, "tasks[0].dim", "dimension 6"),
+    ({"laws": {"pd": {"base": {"ki": 2.0}}}}, "laws.pd.base.ki", "unknown key"),
+    ({"laws": {"pd": {"arm": PD}}}, "laws.pd.arm", "no task with this role"),
+    ({"laws": {"gsta": {"base": {"kind": "lqr"}}}}, "laws.gsta.base.kind", "unknown law kind"),
+    ({"laws": {"pd": {"base": {"kp": [1.0, 2.0]}}}}, "laws.pd.base.kp", "has 2 entries"),
+    ({"laws": {"mpc": {"base": PD}}}, "laws.mpc.end_effector", "a law for every task"),
+    ({"references": {"end_effector": {"base": "tail"}}}, "references.end_effector.base", "no task with role"),
+    ({"references": {"base": {"kind": "spline"}}}, "references.base.kind", "unknown reference kind"),
+    ({"references": {"base": {"speed": 1.0}}}, "references.base.speed", "unknown key"),
+    ({"references": {"arm": {"kind": "hold"}}}, "references.arm", "no task with this role"),
+    (
+        {"references": {"end_effector": {"pull_start": 50.0}}},
+        "references.end_effector",
+        "pull_start < pull_end",
+    ),
+    ({"run": {"dt": 0.0}}, "run", "dt"),
+    ({"run": {"dtt": 0.1}}, "run.dtt", "unknown run option"),
+    ({"run": {"integrator": "rk5"}}, "run", "integrator"),
+    ({"vehicle": {"model": "nope.toml"}}, "vehicle.model", "no such file"),
+    ({"vehicle": {"colour": "red"}}, "vehicle.colour", "unknown key"),
+    ({"vehicle": {"hydrodynamics": "x.toml"}}, "vehicle.hydrodynamics", "only with urdf"),
+    ({"plant": {"seed": "x"}}, "plant.seed", "integer"),
+    ({"plant": {"family": "generic"}}, "plant", "not both"),
+    ({"initial_state": {"joints": [0.0, 0.0, 0.0]}}, "initial_state.joints", "8 joints"),
+    ({"initial_state": {"rpy": [0.0, 0.0, 0.0]}}, "initial_state", "quaternion or rpy"),
+    ({"initial_state": {"position": [0.0, 0.0]}}, "initial_state.position", "3 numbers"),
+    ({"metrics": {"rank_task": "arm"}}, "metrics.rank_task", "no task with role"),
+    ({"metrics": {"windows": {"reach": [30.0, 10.0]}}}, "metrics.windows.reach", "start < end"),
+    ({"metrics": {"settle": 5.0}}, "metrics.settle", "unknown key"),
+    ({"figures": {"reach_from": "shoulder"}}, "figures.reach_from", "no frame"),
+    ({"animation": {"fps": 0}}, "animation.fps", "integer >= 1"),
+    ({"outputs": {"diagnostics_every": -1}}, "outputs.diagnostics_every", "integer >= 0"),
+    ({"allocation": {"regularization": -1.0}}, "allocation.regularization", ">= 0"),
+    ({"summary": {"notes": 3}}, "summary.notes", "expected a table"),
+]
+
+
+@pytest.mark.parametrize("overrides,path,reason", ERRORS, ids=[e[1] for e in ERRORS])
+def test_bad_study_names_its_path(overrides, path, reason):
+    with pytest.raises((ValueError, TypeError)) as info:
+        studies.load("eelume", overrides)
+    msg = str(info.value)
+    assert msg.startswith(path) or f" {path}" in msg or f"{path}:" in msg, msg
+    assert re.search(re.escape(reason), msg), msg
+
+
+def test_there_are_at_least_twenty_kinds():
+    assert len({path for _, path, _ in ERRORS}) >= 20
+
+
+def test_bad_toml_and_unknown_study(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("name = \n")
+    with pytest.raises(ValueError, match="bad.toml: not valid TOML"):
+        studies.load(bad)
+    with pytest.raises(ValueError, match="neither a file nor a shipped study"):
+        studies.load("no-such-study")
+
+
+def test_unknown_family_is_named(tmp_path):
+    text = studies.shipped("eelume")
+    data = (
+        open(text)
+        .read()
+        .replace(
+            '[plant]  # the simulated plant: Table 1, "Perturbed"\nmodel = "uvms_osc:data/eelume_perturbed.toml"',
+            '[plant]\nfamily = ["generic", "table2"]',
+        )
+    )
+    data = data.replace('"uvms_osc:data/eelume_nominal.toml"', '"uvms_osc:data/eelume_nominal.toml"')
+    path = tmp_path / "s.toml"
+    path.write_text(data)
+    with pytest.raises(ValueError, match=re.escape("plant.family[1]: unknown family 'table2'")):
+        studies.load(path)
+
+
+def test_dotted_string_overrides_are_errors_by_path_too():
+    with pytest.raises(ValueError, match=re.escape("run.t_finall: unknown run option")):
+        studies.load("eelume", "run.t_finall=3")
+    assert studies.load("eelume", ["run.t_final=3", "tasks[2].kind=joint"]).run.t_final == 3.0
