@@ -82,18 +82,10 @@ def test_bad_toml_and_unknown_study(tmp_path):
 
 
 def test_unknown_family_is_named(tmp_path):
-    text = studies.shipped("eelume")
-    data = (
-        open(text)
-        .read()
-        .replace(
-            '[plant]  # the simulated plant: Table 1, "Perturbed"\nmodel = "uvms_osc:data/eelume_perturbed.toml"',
-            '[plant]\nfamily = ["generic", "table2"]',
-        )
-    )
-    data = data.replace('"uvms_osc:data/eelume_nominal.toml"', '"uvms_osc:data/eelume_nominal.toml"')
+    text = open(studies.shipped("eelume")).read()
+    plant = text[text.index("[plant]") : text.index("[initial_state]")]
     path = tmp_path / "s.toml"
-    path.write_text(data)
+    path.write_text(text.replace(plant, '[plant]\nfamily = ["generic", "table2"]\n\n'))
     with pytest.raises(ValueError, match=re.escape("plant.family[1]: unknown family 'table2'")):
         studies.load(path)
 
