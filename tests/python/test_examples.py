@@ -80,3 +80,57 @@ def test_own_vehicle_from_urdf_reaches_and_plays_back(tmp_path):
 
     with Image.open(gif) as im:
         assert im.n_frames == int(_number(out, "frames"))
+
+
+def _reproduce(out, *args: str) -> dict:
+    import json
+
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "uvms_osc.cli",
+            "reproduce",
+            "--study",
+            str(EXAMPLES / "survey_uvms_study.toml"),
+            "--out",
+            str(out),
+            *args,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert proc.returncode == 0, f"reproduce failed:\n{proc.stdout}\n{proc.stderr}"
+    return json.loads((out / "summary.json").read_text())
+
+
+def test_study_file_of_an_unshipped_vehicle_runs_every_pipeline(tmp_path):
+    """examples/survey_uvms_study.toml (a URDF vehicle with eight thrusters and a 3-joint arm
+    that the package does not ship) runs through `uvms-osc reproduce` as written, then with
+    --actuators and with --rank-transition smooth, with no Python written."""
+    s = _reproduce(tmp_path / "plain", "--no-figures")
+    assert set(s["runs"]) == {"pd", "gsta", "pd_perfect", "gsta_perfect"}
+    for name, run in s["runs"].items():
+        assert run["status"] == "ok", name
+        # full rank while the reach is inside the workspace, lost in the far reach (t > 24 s)
+        assert 24.0 < run["t_m2_below_3"] < 34.0, name
+    # x_ddot = a with the perfect model: the reachable part is tracked closely, the base holds
+    assert s["runs"]["gsta_perfect"]["end_effector"]["position_m"]["reachable_part"]["max"] < 5e-3
+    assert s["runs"]["pd_perfect"]["base"]["position_m"]["all"]["max"] < 1e-6
+    # on the generic family's plant GSTA holds the base far better than PD
+    assert s["gsta"]["base"]["position_m"]["all"]["rms"] < 0.05 * s["pd"]["base"]["position_m"]["all"]["rms"]
+    # the vehicle's own limits, from its URDF and sidecar
+    assert s["gsta"]["joint_effort_limits_Nm"] == [30.0, 30.0, 20.0]
+    assert s["gsta"]["thrust_limit_N"] == 50.0
+
+    a = _reproduce(tmp_path / "act", "--no-figures", "--actuators", "--runs", "gsta")
+    act = a["runs"]["gsta_actuated"]
+    assert act["status"] == "ok" and act["actuators"]["limits_respected"]
+    assert act["actuators"]["max_abs_u"]["thrusters_N"] <= 50.0
+
+    t = _reproduce(tmp_path / "smooth", "--rank-transition", "smooth", "--runs", "gsta", "--animate")
+    assert t["rank_transition"] == "smooth" and set(t["runs"]) == {"gsta", "gsta_hard"}
+    assert t["transition_comparison"]["gsta"]["t_transition_hard"] > 24.0
+    for fig in ("fig3_references.png", "fig5_end_effector_errors.png", "ranks.png", "gsta.gif"):
+        assert (tmp_path / "smooth" / fig).stat().st_size > 1000, fig
