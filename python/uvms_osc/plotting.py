@@ -78,7 +78,7 @@ def plot_references(
     res,
     path,
     others=None,
-    reach=3.30,
+    reach=None,
     reach_distances=None,
     reach_label="base origin",
     tasks=(0, 1),
@@ -141,7 +141,7 @@ def plot_references(
     return _save(fig, path)
 
 
-def plot_scenario_references(scenario, path, dt: float = 0.05, reach=3.30):
+def plot_scenario_references(scenario, path, dt: float = 0.05, reach=None):
     """The desired base and end-effector trajectories of a scenario (no simulation needed):
     positions, attitudes, speeds, and the distance between them against the reach."""
     t = np.arange(0.0, scenario.t_final + 0.5 * dt, dt)
@@ -164,7 +164,8 @@ def plot_scenario_references(scenario, path, dt: float = 0.05, reach=3.30):
         axs[row, 1].legend(fontsize=8)
     d = np.linalg.norm(np.array([r.position for r in re]) - np.array([r.position for r in rb]), axis=1)
     axs[0, 2].plot(t, d, "k", label="|p_ee,d - p_base,d|")
-    axs[0, 2].axhline(reach, color="r", ls="--", lw=1, label=f"straight reach {reach:.2f} m")
+    if reach is not None:
+        axs[0, 2].axhline(reach, color="r", ls="--", lw=1, label=f"straight reach {reach:.2f} m")
     axs[0, 2].set_title("desired distance base origin - end-effector", fontsize=9)
     axs[0, 2].set_ylabel("m")
     axs[0, 2].legend(fontsize=8)
@@ -386,7 +387,7 @@ def plot_tau_jumps(results: dict, path):
 def study_figures(
     results: dict,
     out_dir: str,
-    reach=3.30,
+    reach=None,
     reach_distances=None,
     reach_label="base origin",
     tasks=(0, 1),

@@ -102,21 +102,31 @@ def _loop(plant, controller, sc, law: str, options, native, diagnostics_every: i
     from .._core import Model, Simulator, TaskPriorityController
     from ..simulation import simulate
 
+    laws = sc.laws(law)
     rust = isinstance(plant, Model) and isinstance(controller, TaskPriorityController)
     if native and not rust:
         raise RuntimeError("native=True needs a Rust plant and a Rust controller")
+    if native is None and not _mirrored(laws, sc.references):
+        rust = False  # a user's law or reference: the Python loop calls it back
     extra: dict[str, Any] = {}
     if allocator is not None:
         extra["allocator"] = allocator
     if options.current is not None:
         extra["current"] = options.current
     if options.control_dt is not None or options.record != "control":
+        import inspect
+
+        if "options" not in inspect.signature(simulate).parameters:
+            raise ValueError(
+                "run.control_dt, run.record: this version's loops have no control period "
+                "(leave them unset: one control update per step)"
+            )
         extra["options"] = options  # the loops' own control period (uvms_osc.RunOptions)
     if rust and native is not False:
         sim = Simulator(
             plant,
             controller,
-            sc.laws(law),
+            laws,
             sc.references,
             sc.xi0,
             sc.zeta0,
@@ -136,7 +146,7 @@ def _loop(plant, controller, sc, law: str, options, native, diagnostics_every: i
         res = simulate(
             plant,
             controller,
-            sc.laws(law),
+            laws,
             sc.references,
             sc.xi0,
             sc.zeta0,
@@ -149,6 +159,15 @@ def _loop(plant, controller, sc, law: str, options, native, diagnostics_every: i
         )
         res.metadata["loop"] = "uvms_osc.simulate (Python)"
     return res
+
+
+def _mirrored(laws, references) -> bool:
+    """True if the native loop can run every law and reference itself (``native_spec()``)."""
+    for piece in (*laws, *references):
+        spec = getattr(piece, "native_spec", None)
+        if not callable(spec) or spec() is None:
+            return False
+    return True
 
 
 def _models(spec: StudySpec, backend: str):
