@@ -109,7 +109,6 @@ def test_shipped_studies_build_the_vehicles_modules_models():
 
     sys.path.insert(0, str(Path(__file__).parent))
     from helpers import assert_same_numbers
-
     from uvms_osc import eelume
     from uvms_osc.studies.spec import _toml_loads, open_path
     from uvms_osc.vehicles import bluerov2_alpha as b
