@@ -52,9 +52,11 @@ def _parser() -> argparse.ArgumentParser:
         default="auto",
         help="model/controller implementation (auto = rust, the compiled core)",
     )
+    from .integrators import INTEGRATORS
+
     r.add_argument(
         "--integrator",
-        choices=("euler", "rk4", "euler_exp"),
+        choices=INTEGRATORS,
         default=None,
         help="the plant's integrator (default: the study's)",
     )

@@ -208,14 +208,16 @@ def summarize(
     """The summary.json entry of one run (see the module docstring). ``tasks``,
     ``rank_task`` and ``metrics`` default to the run's study (its metadata); ``estimate`` is
     the controller's model (for the actuator limits and the thrust estimate)."""
+    from .spec import DEFAULTS
+
     study = res.metadata.get("study") or {}
     tasks = tasks or task_infos(res)
-    m = dict(metrics if metrics is not None else study.get("metrics") or {})
+    m = {**DEFAULTS["metrics"], **(metrics if metrics is not None else study.get("metrics") or {})}
     if rank_task is None:
         rank_task = res.metadata.get("rank_task_index", min(1, len(tasks) - 1))
-    t_settle = float(m.get("t_settle", 5.0))
-    before_drop = float(m.get("before_drop", 2.0))
-    windows = m.get("windows") or {}
+    t_settle = float(m["t_settle"])
+    before_drop = float(m["before_drop"])
+    windows = m["windows"] or {}
     k = rank_task
     label = f"m{k + 1}"
     rk, dk = res.tasks[k].rank, res.tasks[k].dim
