@@ -65,6 +65,7 @@ _LAZY_SUBMODULES = (
     "reference",
     "robustness",
     "scenarios",
+    "studies",
     "study",
     "urdf",
     "vehicles",

@@ -123,18 +123,26 @@ def _loop(plant, controller, sc, law: str, options, native, diagnostics_every: i
             )
         extra["options"] = options  # the loops' own control period (uvms_osc.RunOptions)
     if rust and native is not False:
-        sim = Simulator(
-            plant,
-            controller,
-            laws,
-            sc.references,
-            sc.xi0,
-            sc.zeta0,
-            options.t_final,
-            options.dt,
-            options.integrator,
-            **extra,
-        )
+        try:
+            sim = Simulator(
+                plant,
+                controller,
+                laws,
+                sc.references,
+                sc.xi0,
+                sc.zeta0,
+                options.t_final,
+                options.dt,
+                options.integrator,
+                **extra,
+            )
+        except TypeError as e:
+            if "options" in extra and "options" in str(e):
+                raise ValueError(
+                    "run.control_dt, run.record: the native loop of this version has no control "
+                    "period (leave them unset, or run with native=False)"
+                ) from e
+            raise
         sim.run()
         res = sim.result()
         if diagnostics_every:
