@@ -173,3 +173,58 @@ def test_a_registered_law_runs_from_a_study_file_through_the_python_loop():
     fast = studies.run_case(spec_pd, "fast", diagnostics_every=0)
     assert fast.metadata["loop"] == "uvms_osc.Simulator (native)"
     assert not np.allclose(slow.tau, fast.tau)
+
+
+def _three_link_study(tmp_path, model_path, tasks, laws, refs):
+    data = {
+        "name": "three_link",
+        "vehicle": {"model": str(model_path)},
+        "tasks": tasks,
+        "laws": {"pd": laws},
+        "references": refs,
+        "run": {"dt": 0.01, "t_final": 0.2, "rank_threshold": 1e-3},
+    }
+    return studies.StudySpec.from_dict(data, base_dir=str(tmp_path))
+
+
+def test_variants_need_what_the_vehicle_has(tmp_path):
+    """--actuators needs thrusters and --rank-transition smooth needs joints: without them
+    the engine says what the study lacks (examples/three_link_vehicle.toml has no thrusters)."""
+    from pathlib import Path
+
+    from uvms_osc.studies.spec import _toml_loads
+
+    model = Path(__file__).resolve().parents[2] / "examples" / "three_link_vehicle.toml"
+    spec = _three_link_study(
+        tmp_path,
+        model,
+        [{"role": "base", "kind": "frame", "frame": "body"}, {"role": "posture", "kind": "joint"}],
+        {"base": {"kind": "pd", "kp": 1.0, "kd": 2.0}, "posture": {"kind": "pd", "kp": 0.0, "kd": 1.0}},
+        {"base": {"kind": "hold"}, "posture": {"kind": "posture"}},
+    )
+    s = studies.run(spec, verbose=False)
+    assert set(s["runs"]) == {"pd", "pd_perfect"} and s["rank_task"] == "posture"
+    with pytest.raises(ValueError, match="has no thrusters"):
+        studies.run(spec, actuators=True, verbose=False)
+
+    body = _toml_loads(model.read_text(), "m")
+    body["links"] = body["links"][:1]
+    body.pop("frames", None)
+    one = tmp_path / "body.toml"
+    one.write_text(
+        "\n".join(
+            [f"gravity = {body['gravity']}", f"fluid_density = {body['fluid_density']}", "[[links]]"]
+            + [f"{k} = {json.dumps(v)}" for k, v in body["links"][0].items() if k != "damping"]
+            + ["[links.damping]"]
+            + [f"{k} = {json.dumps(v)}" for k, v in body["links"][0]["damping"].items()]
+        )
+    )
+    spec = _three_link_study(
+        tmp_path,
+        one,
+        [{"role": "base", "kind": "frame", "frame": "body"}],
+        {"base": {"kind": "pd", "kp": 1.0, "kd": 2.0}},
+        {"base": {"kind": "hold"}},
+    )
+    with pytest.raises(ValueError, match="has no joints"):
+        studies.run(spec, rank_transition="smooth", verbose=False)
