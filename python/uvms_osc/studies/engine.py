@@ -348,7 +348,7 @@ def run(
         raise ValueError(
             f"--rank-transition smooth: study {spec.name!r} has no joints, so no task can lose rank to an arm"
         )
-    laws = [parse_run(spec, r)[0] for r in runs if parse_run(spec, r)[1] == ""]
+    laws = [parse_run(spec, r)[0] for r in runs if parse_run(spec, r)[1] in ("", "_perfect")]
     if actuators:
         runs += tuple(f"{law}_actuated" for law in spec.laws if law in laws and f"{law}_actuated" not in runs)
     if rank_transition == "smooth":
