@@ -228,3 +228,24 @@ def test_variants_need_what_the_vehicle_has(tmp_path):
     )
     with pytest.raises(ValueError, match="has no joints"):
         studies.run(spec, rank_transition="smooth", verbose=False)
+
+
+def test_a_registered_variant_runs_for_every_law_with_actuators():
+    """A run variant (here: an actuated run with a heavier allocation regularization) is added
+    by --actuators for every selected law, and really changes the allocation."""
+    from uvms_osc.studies import engine
+
+    engine.register_variant(
+        "_actuated_stiff",
+        engine.Variant(actuated=True, allocator={"regularization": 1e-2}, added_by="actuators"),
+    )
+    try:
+        spec = studies.load("eelume", {"run": {"t_final": 1.0}})
+        s = studies.run(spec, runs=["gsta"], actuators=True, verbose=False)
+        assert list(s["runs"]) == ["gsta", "gsta_actuated", "gsta_actuated_stiff"]
+        a, b = s["runs"]["gsta_actuated"]["actuators"], s["runs"]["gsta_actuated_stiff"]["actuators"]
+        assert b["residual_rms"] > a["residual_rms"]  # a heavier penalty on u leaves more of tau out
+        with pytest.raises(ValueError, match="already registered"):
+            engine.register_variant("_actuated", engine.Variant())
+    finally:
+        engine.VARIANTS.pop("_actuated_stiff", None)

@@ -23,6 +23,7 @@ import json
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -33,10 +34,59 @@ from . import build
 from .metrics import TaskInfo, summarize, transition_comparison
 from .spec import StudySpec, load
 
-__all__ = ["run", "run_case", "run_names", "default_runs", "parse_run", "format_summary", "VARIANTS"]
+__all__ = [
+    "run",
+    "run_case",
+    "run_names",
+    "default_runs",
+    "parse_run",
+    "format_summary",
+    "Variant",
+    "VARIANTS",
+    "register_variant",
+]
 
-#: run-name suffixes: the plant each uses and what it adds
-VARIANTS = ("", "_perfect", "_actuated", "_hard")
+
+@dataclass(frozen=True)
+class Variant:
+    """What a run-name suffix changes in a run of a law set.
+
+    ``plant``: ``"plant"`` (the study's plant) or ``"estimate"`` (the perfect model);
+    ``actuated``: through a :class:`~uvms_osc.ThrusterAllocator` (``allocator``: its further
+    keyword arguments) and the plant's actuators (``loop``: further keyword arguments of the
+    loops for them); ``rank_transition``: forced (``"hard"`` for the comparison runs);
+    ``added_by``: ``"actuators"`` or ``"smooth"``, the mode that adds the variant to a run
+    selection for every law selected plainly (or as its perfect-model run, for
+    ``"actuators"``).
+    """
+
+    plant: str = "plant"
+    actuated: bool = False
+    rank_transition: str | None = None
+    allocator: dict = field(default_factory=dict)
+    loop: dict = field(default_factory=dict)
+    added_by: str | None = None
+
+
+#: run-name suffix -> :class:`Variant` (:func:`register_variant` adds one)
+VARIANTS: dict[str, Variant] = {
+    "": Variant(),
+    "_perfect": Variant(plant="estimate"),
+    "_actuated": Variant(actuated=True, added_by="actuators"),
+    "_hard": Variant(rank_transition="hard", added_by="smooth"),
+}
+
+
+def register_variant(suffix: str, variant: Variant, *, replace: bool = False) -> None:
+    """Add a run variant: ``L{suffix}`` then runs for every law set ``L`` of any study (e.g.
+    an actuated run with another allocator priority or command stage)."""
+    if not isinstance(suffix, str) or not suffix.startswith("_"):
+        raise ValueError(f"suffix: expected a string starting with '_', got {suffix!r}")
+    if not isinstance(variant, Variant):
+        raise TypeError(f"variant: expected a uvms_osc.studies.engine.Variant, got {variant!r}")
+    if suffix in VARIANTS and not replace:
+        raise ValueError(f"variant {suffix!r} is already registered (pass replace=True)")
+    VARIANTS[suffix] = variant
 
 
 def parse_run(spec: StudySpec, name: str) -> tuple[str, str]:
@@ -95,7 +145,9 @@ def _listify(x):
     return list(x) if isinstance(x, tuple) else x
 
 
-def _loop(plant, controller, sc, law: str, options, native, diagnostics_every: int, allocator=None):
+def _loop(
+    plant, controller, sc, law: str, options, native, diagnostics_every: int, allocator=None, actuation=None
+):
     """One closed loop: natively (``uvms_osc.Simulator``) when the plant and the controller
     are Rust objects and ``native`` is not False, else through ``uvms_osc.simulate``.
     ``metadata["loop"]`` says which ran."""
@@ -111,6 +163,7 @@ def _loop(plant, controller, sc, law: str, options, native, diagnostics_every: i
     extra: dict[str, Any] = {}
     if allocator is not None:
         extra["allocator"] = allocator
+        extra.update(actuation or {})
     if options.current is not None:
         extra["current"] = options.current
     if options.control_dt is not None or options.record != "control":
@@ -202,21 +255,22 @@ def run_case(
     rank_threshold=..., [rank_transition=..., transition_width=...])`` its controller;
     ``models`` is a ``(estimate, plant, current)`` already built."""
     spec = load(spec)
-    law, variant = parse_run(spec, name)
+    law, suffix = parse_run(spec, name)
+    variant = VARIANTS[suffix]
     backend = _backend(backend)
     if models is None:
         models = _models(spec, backend) if (estimate is None or plant is None) else (None, None, None)
     est = estimate if estimate is not None else models[0]
     pl = plant if plant is not None else models[1]
     current = models[2]
-    if variant == "_perfect":
+    if variant.plant == "estimate":
         pl = est
     options = spec.run
     if rank_transition is not None:
         options = options.replace(rank_transition=rank_transition)
-    if variant == "_hard":
-        options = options.replace(rank_transition="hard")
-    if current is not None and options.current is None and variant != "_perfect":
+    if variant.rank_transition is not None:
+        options = options.replace(rank_transition=variant.rank_transition)
+    if current is not None and options.current is None and variant.plant != "estimate":
         options = options.replace(current=current)
     sc = build.scenario(spec, est)
     if controller_factory is not None:
@@ -230,7 +284,8 @@ def run_case(
         controller = _controller(backend, est, sc.tasks, options)
     d_every = spec.outputs["diagnostics_every"] if diagnostics_every is None else int(diagnostics_every)
     allocator = None
-    if variant == "_actuated":
+    actuation: dict[str, Any] = {}
+    if variant.actuated:
         if int(getattr(est, "n_thrusters", 0)) == 0:
             raise ValueError(f"study {spec.name!r}: the vehicle has no thrusters, so no actuated runs")
         from .._core import ThrusterAllocator
@@ -238,10 +293,12 @@ def run_case(
         kwargs: dict[str, Any] = {"regularization": spec.allocation["regularization"]}
         if spec.allocation["weights"] is not None:
             kwargs["weights"] = spec.allocation["weights"]
+        kwargs.update(variant.allocator)
         allocator = ThrusterAllocator(est, **kwargs)
+        actuation = dict(variant.loop)
         d_every = 0  # the disturbance decomposition assumes the plant gets tau
     t0 = time.perf_counter()
-    res = _loop(pl, controller, sc, law, options, native, d_every, allocator)
+    res = _loop(pl, controller, sc, law, options, native, d_every, allocator, actuation)
     res.metadata["wall_time_s"] = time.perf_counter() - t0
     res.metadata.update(
         {
@@ -281,8 +338,8 @@ def _run_named(args):
 
 def _check_variants(spec: StudySpec, runs, estimate) -> None:
     for r in runs:
-        _, variant = parse_run(spec, r)
-        if variant == "_actuated" and int(estimate.n_thrusters) == 0:
+        _, suffix = parse_run(spec, r)
+        if VARIANTS[suffix].actuated and int(estimate.n_thrusters) == 0:
             raise ValueError(
                 f"--actuators: study {spec.name!r} has no thrusters on its vehicle "
                 "(add [[thrusters]] to the model or hydrodynamics file)"
@@ -349,10 +406,15 @@ def run(
             f"--rank-transition smooth: study {spec.name!r} has no joints, so no task can lose rank to an arm"
         )
     laws = [parse_run(spec, r)[0] for r in runs if parse_run(spec, r)[1] in ("", "_perfect")]
-    if actuators:
-        runs += tuple(f"{law}_actuated" for law in spec.laws if law in laws and f"{law}_actuated" not in runs)
-    if rank_transition == "smooth":
-        runs += tuple(f"{law}_hard" for law in spec.laws if law in runs and f"{law}_hard" not in runs)
+    for mode, on, selected in (("actuators", actuators, laws), ("smooth", rank_transition == "smooth", None)):
+        if not on:
+            continue
+        for suffix, variant in VARIANTS.items():
+            if variant.added_by == mode:
+                chosen = selected if selected is not None else [r for r in runs if r in spec.laws]
+                runs += tuple(
+                    f"{law}{suffix}" for law in spec.laws if law in chosen and f"{law}{suffix}" not in runs
+                )
     _check_variants(spec, runs, est_check)
     smooth = rank_transition if rank_transition != "hard" else None
 
