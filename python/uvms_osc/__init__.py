@@ -66,6 +66,7 @@ _LAZY_SUBMODULES = (
     "reference",
     "robustness",
     "scenarios",
+    "studies",
     "study",
     "urdf",
     "vehicles",

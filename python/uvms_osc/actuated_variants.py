@@ -15,10 +15,12 @@ original actuated run), ``gsta_actuated_prioritized``, ``gsta_actuated_lag_aware
 ``gsta_actuated_prioritized_lag_aware``; the same for ``pd``. With ``faults`` every variant
 runs with those thruster faults (the allocator told or not).
 
-The pieces are plain functions of run results so that a study engine can call them:
-:func:`variant_settings` (name -> law and loop settings), :func:`comparison_table` (the
-table of a summary's runs), :func:`format_table`, :func:`task_miss_summary` and
-:func:`figures`. :func:`uvms_osc.study.reproduce` uses them for ``actuators=True``.
+They plug into the study engine (:mod:`uvms_osc.studies.engine`) as run variants
+(:func:`register_variants`, called when the engine loads: ``--actuators`` then adds them to
+every study whose vehicle has thrusters); the faults come from ``RunOptions.faults``
+(``uvms-osc reproduce --actuators --fault 3@20``). :func:`comparison_table` (the
+``actuated_comparison`` of a summary), :func:`format_table`, :func:`task_miss_summary` and
+:func:`figures` are plain functions of run results.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ __all__ = [
     "VARIANTS",
     "variant_runs",
     "variant_settings",
+    "register_variants",
     "task_miss_summary",
     "comparison_table",
     "format_table",
@@ -69,6 +72,22 @@ def variant_settings(run: str, faults=(), tell_allocator: bool = True) -> tuple[
     return None
 
 
+def register_variants() -> None:
+    """Register ``_actuated_prioritized``, ``_actuated_lag_aware`` and
+    ``_actuated_prioritized_lag_aware`` as study-engine variants added by ``--actuators``."""
+    from .studies.engine import VARIANTS as ENGINE_VARIANTS
+    from .studies.engine import Variant, register_variant
+
+    for suffix, (priority, stage) in VARIANTS.items():
+        if suffix == "actuated" or f"_{suffix}" in ENGINE_VARIANTS:
+            continue
+        loop = {} if stage == "hold" else {"command_stage": stage}
+        register_variant(
+            f"_{suffix}",
+            Variant(actuated=True, allocator={"priority": priority}, loop=loop, added_by="actuators"),
+        )
+
+
 def task_miss_summary(res) -> dict | None:
     """Per task: RMS and max of the allocation's acceleration miss ``|J_i M^-1 (A u - tau)|``
     (``res.allocation_miss``), over the run."""
@@ -83,54 +102,45 @@ def task_miss_summary(res) -> dict | None:
 
 
 def comparison_table(runs: dict) -> dict:
-    """Run name -> headline numbers, for the actuated runs of a study summary's ``runs``:
-    base and end-effector position (m) and attitude (rad) RMS over the run, the base-force
-    oscillation amplitude (N), the saturation fraction, whether the limits held, and the RMS of
-    the base's acceleration miss."""
+    """Run name -> headline numbers, for the actuated runs of a study summary's ``runs``: per
+    pose task (by its role, e.g. ``base``, ``end_effector``) the position (m) and attitude
+    (rad) RMS over the run, then the base-force oscillation amplitude (N) and frequency, the
+    saturation fraction, whether the limits held, and each task's acceleration-miss RMS."""
     out = {}
     for name, s in runs.items():
-        if "actuators" not in s:
+        if not isinstance(s, dict) or "actuators" not in s:
             continue
-        row = {
-            "base_position_rms_m": s["base"]["position_m"]["all"]["rms"],
-            "base_attitude_rms_rad": s["base"]["attitude_rad"]["all"]["rms"],
-            "ee_position_rms_m": s["end_effector"]["position_m"]["all"]["rms"],
-            "ee_attitude_rms_rad": s["end_effector"]["attitude_rad"]["all"]["rms"],
-            "base_force_oscillation_N": s["base_force_oscillation"]["amplitude_N"],
-            "base_force_oscillation_hz": s["base_force_oscillation"]["frequency_hz"],
-            "saturation_fraction": s["actuators"]["saturation_fraction"],
-            "limits_respected": s["actuators"]["limits_respected"],
-            "status": s["status"],
-        }
-        miss = s["actuators"].get("task_miss")
-        if miss:
-            row["base_miss_rms"] = next(iter(miss.values()))["rms"]
+        row: dict = {}
+        for role, entry in s.items():
+            if isinstance(entry, dict) and "position_m" in entry and "attitude_rad" in entry:
+                row[f"{role}_position_rms_m"] = entry["position_m"]["all"]["rms"]
+                row[f"{role}_attitude_rms_rad"] = entry["attitude_rad"]["all"]["rms"]
+        osc = s.get("base_force_oscillation", {})
+        row["base_force_oscillation_N"] = osc.get("amplitude_N")
+        row["base_force_oscillation_hz"] = osc.get("frequency_hz")
+        row["saturation_fraction"] = s["actuators"]["saturation_fraction"]
+        row["limits_respected"] = s["actuators"]["limits_respected"]
+        row["status"] = s.get("status")
+        for role, m in (s["actuators"].get("task_miss") or {}).items():
+            row[f"{role}_miss_rms"] = m["rms"]
         out[name] = row
     return out
 
 
 def format_table(table: dict) -> str:
-    """The comparison table as text, one line a run."""
-    head = (
-        f"{'run':36s} {'base pos':>9s} {'base att':>9s} {'ee pos':>8s} {'ee att':>8s} "
-        f"{'osc N':>7s} {'sat':>5s} limits"
-    )
-    lines = [head]
+    """The comparison table as text, one line a run (RMS errors, oscillation, saturation)."""
+    if not table:
+        return ""
+    keys = [k for k in next(iter(table.values())) if k.endswith(("_rms_m", "_rms_rad"))]
+    keys += ["base_force_oscillation_N", "saturation_fraction"]
+    lines = [f"{'run':36s} " + " ".join(f"{k[:14]:>14s}" for k in keys) + " limits"]
     for name, r in table.items():
-
-        def f(x, w=9, p=4):
-            return f"{x:{w}.{p}f}" if x is not None else " " * (w - 1) + "-"
-
-        lines.append(
-            f"{name:36s} {f(r['base_position_rms_m'])} {f(r['base_attitude_rms_rad'])} "
-            f"{f(r['ee_position_rms_m'], 8)} {f(r['ee_attitude_rms_rad'], 8)} "
-            f"{f(r['base_force_oscillation_N'], 7, 2)} {f(r['saturation_fraction'], 5, 2)} "
-            f"{'ok' if r['limits_respected'] else 'VIOLATED'}"
-        )
+        cells = [f"{r[k]:14.4f}" if isinstance(r.get(k), float) else f"{'-':>14s}" for k in keys]
+        lines.append(f"{name:36s} " + " ".join(cells) + (" ok" if r["limits_respected"] else " VIOLATED"))
     return "\n".join(lines)
 
 
-def figures(results: dict, out_dir: str) -> list:
+def figures(results: dict, out_dir: str, base: int = 0) -> list:
     """The variants' figures (matplotlib, Agg): ``actuated_thrusts.png`` (each variant's
     delivered thrusts against the limits), ``actuated_task_miss.png`` (each task's
     acceleration miss over time per variant) and ``actuated_base_attitude.png`` (the base
@@ -144,7 +154,7 @@ def figures(results: dict, out_dir: str) -> list:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .study import pose_error_norms
+    from .studies.metrics import pose_error_norms
 
     paths = []
     n = len(runs)
@@ -186,7 +196,7 @@ def figures(results: dict, out_dir: str) -> list:
 
     fig, ax = plt.subplots(figsize=(10, 3.5))
     for name, r in runs.items():
-        _, att = pose_error_norms(r.tasks[0].error)
+        _, att = pose_error_norms(r.tasks[base].error)
         ax.plot(r.t, att, lw=0.8, label=name)
     ax.set_xlabel("t (s)")
     ax.set_ylabel("base attitude error (rad)")

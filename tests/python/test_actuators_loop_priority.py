@@ -195,23 +195,17 @@ def test_fault_arguments_are_checked(setup):
 
 @pytest.mark.parametrize("law", ["pd", "gsta"])
 def test_study_with_a_dead_thruster_finishes_within_the_limits(law):
-    from uvms_osc.study import run_study_case, summarize
+    from uvms_osc import studies
+    from uvms_osc.studies.metrics import summarize
 
-    res = run_study_case(
-        law,
-        "PERTURBED",
-        actuators=True,
-        priority="tasks",
-        actuation={
-            "command_stage": "lag_allocate",
-            "faults": [ThrusterFault(3, 20.0)],
-            "tell_allocator": True,
-        },
-    )
+    spec = studies.load("eelume", [{"run": {"faults": [ThrusterFault(3, 20.0).native_spec()]}}])
+    res = studies.run_case(spec, f"{law}_actuated_prioritized_lag_aware")
     s = summarize(res)
     assert s["status"] == "ok" and res.t.size == 6000
     assert s["actuators"]["limits_respected"]
+    assert s["actuators"]["priority"] == "tasks" and s["actuators"]["command_stage"] == "lag_allocate"
     assert np.all(res.u_actual[res.t >= 20.0, 3] == 0.0)
+    assert np.all(res.u_command[res.t >= 20.0, 3] == 0.0)  # told
 
 
 def test_thruster_fault_family_draws_reproducibly():
