@@ -5,9 +5,9 @@
   a study, its summary.json, runs, figures (the last two flags: the Eelume study only).
 - ``uvms-osc animate RUN --out FILE.gif|FILE.mp4 [--fps 25] [--every K]``: 3-D playback of a
   saved run (``RUN`` is the prefix of ``RUN.npz``/``RUN.json``, e.g. ``DIR/runs/gsta``).
-- ``uvms-osc robustness --cases N --scales S... --out DIR [...]``: a robustness campaign
-  (:mod:`uvms_osc.robustness`), writing ``cases.csv``, ``summary.json`` and
-  ``robustness.png``.
+- ``uvms-osc robustness --cases N --scales S... --out DIR [--resume] [...]``: a robustness
+  campaign (:mod:`uvms_osc.robustness`), journaling its rows as they finish and writing
+  ``cases.csv``, ``summary.json`` and ``robustness.png``; ``--resume`` continues it.
 """
 
 from __future__ import annotations
@@ -135,6 +135,12 @@ def _parser() -> argparse.ArgumentParser:
         default=None,
         help="also save this run in full under DIR/runs/ (repeatable)",
     )
+    b.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the campaign in --out: run only the rows its journal (rows.jsonl) lacks; "
+        "the settings must be the same",
+    )
     b.add_argument("--no-progress", action="store_true", help="no progress bar")
     b.add_argument("--no-figures", action="store_true", help="skip robustness.png")
     return p
@@ -198,9 +204,7 @@ def _robustness(args) -> int:
         progress=not args.no_progress,
         keep_runs=keep,
     )
-    os.makedirs(args.out, exist_ok=True)
-    df = study.run()
-    df.to_csv(os.path.join(args.out, "cases.csv"), index=False)
+    df = study.run(out=args.out, resume=args.resume)
     n = len(df)
     summary = {
         "description": "nominal-model task-priority OSC of the Eelume on random perturbed plants; "
@@ -211,14 +215,13 @@ def _robustness(args) -> int:
         "interrupted": study.interrupted,
         "n_runs": n,
         "wall_time_s": study.wall_time_s,
-        "runs_per_second": n / study.wall_time_s if study.wall_time_s else None,
+        "n_runs_this_session": study.n_ran,
+        "runs_per_second": study.n_ran / study.wall_time_s if study.wall_time_s else None,
         "fraction_not_ok": float((df["status"] != "ok").mean()) if n else None,
         "scales": summarize(df),
     }
     with open(os.path.join(args.out, "summary.json"), "w") as f:
         json.dump(_jsonable(summary), f, indent=2)
-    for (scale, case, law), res in study.runs.items():
-        res.save(os.path.join(args.out, "runs", f"scale{scale:g}_case{case}_{law}"))
     if not args.no_figures and n:
         plot(
             summary["scales"],
@@ -227,7 +230,8 @@ def _robustness(args) -> int:
             f"{args.t_final:g} s, seed {args.seed}",
         )
     print(
-        f"{n} runs in {study.wall_time_s:.1f} s ({summary['runs_per_second'] or 0:.1f} runs/s), "
+        f"{n} runs ({study.n_ran} this session) in {study.wall_time_s:.1f} s "
+        f"({summary['runs_per_second'] or 0:.1f} runs/s), "
         f"{summary['fraction_not_ok'] or 0:.1%} not ok; wrote {args.out}"
         + (" (interrupted: partial table)" if study.interrupted else "")
     )

@@ -5,6 +5,8 @@ plants, for each task law; on all cores of one machine or on a Dask cluster.
   and the seeds;
 - :mod:`.runner`: :class:`Study` / :func:`run` (one table row per scale, case and law) and
   the ``threads`` and ``dask`` schedulers;
+- :mod:`.store`: a campaign's directory: the rows journaled as they finish, resume, the
+  canonical ``cases.csv``;
 - :mod:`.report`: summary.json's statistics and robustness.png.
 
 Needs the ``robustness`` extra (pandas, tqdm, dask[distributed]): ``pip install
@@ -12,7 +14,7 @@ Needs the ``robustness`` extra (pandas, tqdm, dask[distributed]): ``pip install
 """
 
 from .report import plot, summarize
-from .runner import COLUMNS, METRICS, SCENARIOS, Study, run, run_chunk
+from .runner import COLUMNS, METRICS, SCENARIOS, Study, run, run_chunk, run_name
 from .sampling import (
     FAMILIES,
     TABLE1_COEFFICIENTS,
@@ -31,6 +33,7 @@ __all__ = [
     "Study",
     "run",
     "run_chunk",
+    "run_name",
     "COLUMNS",
     "METRICS",
     "SCENARIOS",

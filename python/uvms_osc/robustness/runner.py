@@ -33,6 +33,13 @@ Every run is independent and its numbers do not depend on where it ran, so the s
 gives a bitwise-identical table on any scheduler, worker count, thread count or chunk size.
 Ctrl-C stops the campaign and returns the rows that finished (``Study.interrupted`` is
 True).
+
+Nothing is lost (``Study.run(out=DIR, resume=...)``, :mod:`.store`): the rows are journaled
+as each chunk finishes and a resume runs only what is missing, to the same bytes. A run that
+raises is a row with the error (the chunk's other runs are run alone, not lost). On Dask, a
+chunk whose worker dies is re-run by Dask on another worker (its ``allowed-failures``); a
+chunk that still fails is split, and only a run that fails alone is a row whose status
+starts with ``"error: chunk failed: "`` (run again on resume).
 """
 
 from __future__ import annotations
@@ -51,8 +58,9 @@ import numpy as np
 
 from .. import eelume
 from .sampling import case_seed, resolve_family, sample_plant
+from .store import CHUNK_FAILED, CampaignStore, write_table
 
-__all__ = ["COLUMNS", "METRICS", "SCENARIOS", "Study", "run", "run_chunk"]
+__all__ = ["COLUMNS", "METRICS", "SCENARIOS", "Study", "run", "run_chunk", "run_name", "table_columns"]
 
 #: The metric columns (the RMS ones are what summary.json and the figure summarise).
 METRICS = (
@@ -106,6 +114,35 @@ def _failed_row(run: dict, status: str) -> dict:
     return row
 
 
+def _run_batch(sims, threads):
+    """The native batch runner (a seam: tests put a failing run in through it)."""
+    from .._core import run_batch
+
+    return run_batch(sims, threads)
+
+
+def _error_status(exc: BaseException) -> str:
+    return f"error: {type(exc).__name__}: {exc}"
+
+
+def _row_of(run: dict, out: dict, b: int) -> dict:
+    k = int(out["steps"][b])
+    row = {key: run[key] for key in ("scale", "case", "law", "seed")}
+    row["status"] = out["status"][b]
+    row.update(
+        _metrics(
+            out["t"][:k],
+            out["errors"][0][b, :k],
+            out["errors"][1][b, :k],
+            out["ranks"][1][b, :k],
+            out["tau"][b, :k],
+        )
+    )
+    row["steps"] = k
+    row.update(run["factors"])
+    return row
+
+
 def run_chunk(context: dict, runs: list, threads: int | None = 1) -> tuple[list, dict]:
     """Run a chunk of runs natively and summarise each (what a scheduler's task does).
 
@@ -114,12 +151,20 @@ def run_chunk(context: dict, runs: list, threads: int | None = 1) -> tuple[list,
     ``scale, case, law, seed, plant`` (schema dict), ``current`` (None or a 3-vector),
     ``factors``, ``keep``. Plain data in, plain data out: ``(rows, kept)`` with ``kept``
     mapping ``(scale, case, law)`` to the full :class:`~uvms_osc.SimulationResult`.
-    """
-    from .._core import Model, Simulator, TaskPriorityController, run_batch
 
-    estimate = Model.from_dict(context["controller_spec"])
-    sc = _scenario(context, estimate)
-    controller = TaskPriorityController(estimate, sc.tasks, rank_threshold=sc.rank_threshold)
+    Never raises for a run: a run that raises (its plant or simulator cannot be built, or
+    the native run itself fails) is a row whose status is ``"error: <Type>: <message>"``
+    and the other runs of the chunk are unaffected; if what every run shares cannot be
+    built (the controller's model, the scenario), every run of the chunk is such a row.
+    """
+    from .._core import Model, Simulator, TaskPriorityController
+
+    try:
+        estimate = Model.from_dict(context["controller_spec"])
+        sc = _scenario(context, estimate)
+        controller = TaskPriorityController(estimate, sc.tasks, rank_threshold=sc.rank_threshold)
+    except Exception as exc:  # noqa: BLE001 - every run of the chunk reports it
+        return [_failed_row(run, _error_status(exc)) for run in runs], {}
     sims, slots, rows = [], [], []
     for run in runs:
         try:
@@ -136,48 +181,47 @@ def run_chunk(context: dict, runs: list, threads: int | None = 1) -> tuple[list,
                 sc.dt,
                 **kw,
             )
-        except (ValueError, TypeError, RuntimeError) as exc:  # a plant that cannot even be built
+        except Exception as exc:  # noqa: BLE001 - a plant that cannot even be built is a row
             rows.append(_failed_row(run, f"error: {exc}"))
             continue
         slots.append(len(rows))
         rows.append(None)
         sims.append(sim)
     kept = {}
-    if sims:
-        out = run_batch(sims, threads)
-        t = out["t"]
-        for b, (i, sim) in enumerate(zip(slots, sims)):
+    if not sims:
+        return rows, kept
+    try:
+        batches = [(slots, sims, _run_batch(sims, threads))]
+    except Exception:  # noqa: BLE001 - find the run that raised: each alone
+        batches = []
+        for i, sim in zip(slots, sims):
+            try:
+                batches.append(([i], [sim], _run_batch([sim], 1)))
+            except Exception as exc:  # noqa: BLE001 - this run is a row with the error
+                rows[i] = _failed_row(runs[i], _error_status(exc))
+    for idx, batch_sims, out in batches:
+        for b, (i, sim) in enumerate(zip(idx, batch_sims)):
             run = runs[i]
-            k = int(out["steps"][b])
-            row = {key: run[key] for key in ("scale", "case", "law", "seed")}
-            row["status"] = out["status"][b]
-            row.update(
-                _metrics(
-                    t[:k],
-                    out["errors"][0][b, :k],
-                    out["errors"][1][b, :k],
-                    out["ranks"][1][b, :k],
-                    out["tau"][b, :k],
-                )
-            )
-            row["steps"] = k
-            row.update(run["factors"])
-            rows[i] = row
-            if run.get("keep"):
-                res = sim.result()
-                res.metadata.update({"scale": run["scale"], "case": run["case"], "seed": run["seed"]})
-                kept[(run["scale"], run["case"], run["law"])] = res
-        del out
+            try:
+                rows[i] = _row_of(run, out, b)
+                if run.get("keep"):
+                    res = sim.result()
+                    res.metadata.update({"scale": run["scale"], "case": run["case"], "seed": run["seed"]})
+                    kept[(run["scale"], run["case"], run["law"])] = res
+            except Exception as exc:  # noqa: BLE001 - its summary failed: a row with the error
+                rows[i] = _failed_row(run, _error_status(exc))
+    del batches
     return rows, kept
 
 
 def _chunk_result(get, chunk):
-    """``get()``'s ``(rows, kept)``; if the chunk itself failed (a worker died, a bug), its
-    runs become rows whose status says why, so the rest of the campaign is kept."""
+    """``get()``'s ``(rows, kept)``; if the chunk itself failed (a worker died every time it
+    ran it, a bug), its runs become rows whose status says why (:data:`~.store.CHUNK_FAILED`),
+    so the rest of the campaign is kept, and a resume runs them again."""
     try:
         return get()
     except Exception as exc:  # noqa: BLE001 - reported in the rows, not lost
-        return [_failed_row(run, f"error: chunk failed: {type(exc).__name__}: {exc}") for run in chunk], {}
+        return [_failed_row(run, f"{CHUNK_FAILED}{type(exc).__name__}: {exc}") for run in chunk], {}
 
 
 @contextlib.contextmanager
@@ -230,6 +274,8 @@ class Study:
     #: filled by run(): the kept runs, whether Ctrl-C stopped it, the wall time (s)
     runs: dict = field(default_factory=dict, init=False)
     interrupted: bool = field(default=False, init=False)
+    #: the rows run by the last run() (without the ones a resume found done)
+    n_ran: int = field(default=0, init=False)
     wall_time_s: float | None = field(default=None, init=False)
 
     def __post_init__(self):
@@ -282,15 +328,20 @@ class Study:
             "dt": float(self.dt),
         }
 
-    def iter_runs(self):
+    def iter_runs(self, skip=None):
         """Every run as a plain dict, in table order: scale, then case, then law. Lazy, so
-        the plants of a big campaign are never all in memory."""
+        the plants of a big campaign are never all in memory. ``skip(scale, case, law)``:
+        runs to leave out (a resume's finished rows); a case with nothing left is not
+        sampled."""
         keep = _as_key_test(self.keep_runs)
         for scale in self.scales:
             for case in range(self.cases):
+                laws = [law for law in self.laws if skip is None or not skip(scale, case, law)]
+                if not laws:
+                    continue
                 seed = case_seed(self.seed, case)
                 plant = sample_plant(self.controller_spec, self.families, scale, seed)
-                for law in self.laws:
+                for law in laws:
                     yield {
                         "scale": scale,
                         "case": case,
@@ -302,32 +353,76 @@ class Study:
                         "keep": bool(keep(scale, case, law)),
                     }
 
-    def _chunks(self, size):
-        it = self.iter_runs()
+    def _chunks(self, size, skip=None):
+        it = self.iter_runs(skip)
         while True:
             chunk = list(itertools.islice(it, size))
             if not chunk:
                 return
             yield chunk
 
-    def run(self):
-        """Run the campaign; returns the table (:class:`pandas.DataFrame`)."""
+    def run(self, out: str | None = None, resume: bool = False):
+        """Run the campaign; returns the table (:class:`pandas.DataFrame`).
+
+        ``out``: a directory (:mod:`.store`): each chunk's rows are journaled to
+        ``out/rows.jsonl`` as they finish (flushed), the kept runs saved under ``out/runs/``,
+        and ``out/cases.csv`` written at the end, also when Ctrl-C stops the campaign. A
+        directory that already holds a campaign is an error unless ``resume``: then only
+        the runs missing from its journal are run (the settings must match its
+        ``campaign.json``) and the table holds them all, byte for byte the table of an
+        uninterrupted run.
+        """
         import time
 
-        import pandas as pd
         from tqdm.auto import tqdm
 
-        self.runs, self.interrupted = {}, False
-        rows: list = []
+        from .._metadata import git_commit, package_version
+
+        self.runs, self.interrupted, self.n_ran = {}, False, 0
+        rows: dict = {}
+        store = None
+        if out is not None:
+            provenance = {"package_version": package_version(), "git_commit": git_commit()}
+            store = CampaignStore(out, self.result_settings(), resume, provenance)
+            rows.update(store.done)
+        elif resume:
+            raise ValueError("resume: needs out, the directory of the campaign to resume")
+        keep = _as_key_test(self.keep_runs)
+
+        def skip(scale, case, law):
+            key = (float(scale), int(case), law)
+            if key not in rows:
+                return False
+            # a kept run whose file a previous session did not write is run again
+            return not (store is not None and keep(scale, case, law) and not _saved(store, key))
+
         t0 = time.perf_counter()
         bar = tqdm(
-            total=self.n_runs, unit="run", disable=not self.progress, desc=f"robustness ({self.scheduler})"
+            total=self.n_runs,
+            initial=sum(1 for k in rows if k in self._keys()),
+            unit="run",
+            disable=not self.progress,
+            desc=f"robustness ({self.scheduler})",
         )
+
+        def done(out_rows, kept):
+            # the kept runs first, so a journaled row's run is always on disk
+            for key, res in kept.items():
+                self.runs[key] = res
+                if store is not None:
+                    res.save(store.path("runs", run_name(*key)))
+            if store is not None:
+                store.append(out_rows)
+            for r in out_rows:
+                rows[(float(r["scale"]), int(r["case"]), str(r["law"]))] = r
+            self.n_ran += len(out_rows)
+            bar.update(len(out_rows))
+
         try:
             if self.scheduler == "threads":
-                self._run_threads(rows, bar)
+                self._run_threads(done, skip)
             else:
-                self._run_dask(rows, bar)
+                self._run_dask(done, skip)
         except KeyboardInterrupt:
             self.interrupted = True
             logging.getLogger(__name__).warning(
@@ -336,19 +431,24 @@ class Study:
         finally:
             bar.close()
             self.wall_time_s = time.perf_counter() - t0
-        return self._table(rows, pd)
+            ordered = self.ordered_rows(rows)
+            if store is not None:
+                store.close()
+                write_table(ordered, table_columns(ordered), store.path("cases.csv"))
+        return self._table(ordered)
 
-    def _run_threads(self, rows, bar):
+    def _keys(self) -> set:
+        return {(s, c, law) for s in self.scales for c in range(self.cases) for law in self.laws}
+
+    def _run_threads(self, done, skip):
         threads = self.workers or os.cpu_count() or 1
         size = self.chunk_size or max(8, 2 * threads)
         ctx = self.context()
-        for chunk in self._chunks(size):
+        for chunk in self._chunks(size, skip):
             out, kept = _chunk_result(functools.partial(run_chunk, ctx, chunk, threads), chunk)
-            rows.extend(out)
-            self.runs.update(kept)
-            bar.update(len(out))
+            done(out, kept)
 
-    def _run_dask(self, rows, bar):
+    def _run_dask(self, done, skip):
         from distributed import Client, LocalCluster, as_completed
 
         cluster = None
@@ -369,29 +469,44 @@ class Study:
         futures = {}  # in flight: future -> its chunk
         try:
             size = self.chunk_size or 8
-            ctx = client.scatter([self.context()], broadcast=True)[0]
-            chunks = self._chunks(size)
+            # The context goes with every task (a few kB), not scattered once: a scattered
+            # value lives only on the workers, and one that dies with them cannot be rebuilt.
+            ctx = self.context()
+            chunks = self._chunks(size, skip)
+            retry: list = []  # runs of a failed chunk, to be run one at a time
             ac = as_completed()
+
+            def submit(chunk):
+                f = client.submit(run_chunk, ctx, chunk, 1, pure=False)
+                futures[f] = chunk
+                ac.add(f)
 
             def top_up():
                 # About two chunks per worker thread in flight (re-read as workers join a
                 # remote cluster): the campaign's plants are never all in memory.
                 target = 2 * max(1, sum(client.nthreads().values()))
                 while len(futures) < target:
-                    chunk = next(chunks, None)
+                    chunk = [retry.pop(0)] if retry else next(chunks, None)
                     if chunk is None:
                         return
-                    f = client.submit(run_chunk, ctx, chunk, 1, pure=False)
-                    futures[f] = chunk
-                    ac.add(f)
+                    submit(chunk)
 
             top_up()
             for f in ac:
                 chunk = futures.pop(f)
-                out, kept = _chunk_result(f.result, chunk)
-                rows.extend(out)
-                self.runs.update(kept)
-                bar.update(len(out))
+                if f.status == "error" and len(chunk) > 1:
+                    # Dask re-runs the chunk of a worker that died on another one, up to its
+                    # allowed-failures; a chunk that still failed (a run that kills its worker
+                    # every time) is split, so that only that run is a failed row.
+                    logging.getLogger(__name__).warning(
+                        "a chunk of %d runs failed (%s); running them one at a time",
+                        len(chunk),
+                        f.exception(),
+                    )
+                    retry.extend(chunk)
+                else:
+                    out, kept = _chunk_result(f.result, chunk)
+                    done(out, kept)
                 f.release()
                 top_up()
         finally:
@@ -401,24 +516,30 @@ class Study:
             if cluster is not None:
                 cluster.close()
 
-    def _table(self, rows, pd):
+    def ordered_rows(self, rows: dict) -> list:
+        """The rows of this campaign's keys in table order (scale as listed, then case, then
+        law as listed): the canonical order of ``cases.csv``."""
         order = {law: i for i, law in enumerate(self.laws)}
         scale_index = {s: i for i, s in enumerate(self.scales)}
-        rows = sorted(rows, key=lambda r: (scale_index[r["scale"]], r["case"], order[r["law"]]))
-        factor_cols = []
-        for r in rows:
-            for k in r:
-                if k not in COLUMNS and k not in factor_cols:
-                    factor_cols.append(k)
-        df = pd.DataFrame(rows, columns=[*COLUMNS, *factor_cols])
+        keys = [k for k in rows if k[0] in scale_index and k[2] in order and 0 <= k[1] < self.cases]
+        keys.sort(key=lambda k: (scale_index[k[0]], k[1], order[k[2]]))
+        return [rows[k] for k in keys]
+
+    def _table(self, rows):
+        import pandas as pd
+
+        df = pd.DataFrame(rows, columns=table_columns(rows))
         df = df.astype({"case": "int64", "seed": "int64", "steps": "int64"}) if len(df) else df
         return df
 
-    def settings(self) -> dict:
-        """The campaign's settings (for summary.json): plain data."""
+    def result_settings(self) -> dict:
+        """The settings that decide the rows, as plain data: a resumed campaign must have
+        the same (``campaign.json``). The scheduler, workers, chunk size, progress and kept
+        runs are not among them: they never change a row."""
         return {
             "scenario": self.scenario,
             "scenario_kwargs": dict(self.scenario_kwargs),
+            "controller_spec": self.controller_spec,
             "laws": list(self.laws),
             "scales": list(self.scales),
             "cases": int(self.cases),
@@ -426,10 +547,35 @@ class Study:
             "t_final": float(self.t_final),
             "dt": float(self.dt),
             "families": [_family_settings(f) for f in self.families],
-            "scheduler": self.scheduler,
-            "workers": self.workers,
-            "chunk_size": self.chunk_size,
         }
+
+    def settings(self) -> dict:
+        """The campaign's settings (for summary.json): plain data."""
+        out = self.result_settings()
+        del out["controller_spec"]
+        out.update({"scheduler": self.scheduler, "workers": self.workers, "chunk_size": self.chunk_size})
+        return out
+
+
+def run_name(scale: float, case: int, law: str) -> str:
+    """The file stem of a kept run under ``DIR/runs/``: ``scale{scale:g}_case{case}_{law}``."""
+    return f"scale{float(scale):g}_case{int(case)}_{law}"
+
+
+def _saved(store, key) -> bool:
+    return os.path.exists(store.path("runs", run_name(*key) + ".npz"))
+
+
+def table_columns(rows) -> list:
+    """:data:`COLUMNS`, then the factor columns in the order they first appear in ``rows``."""
+    factor_cols: list = []
+    seen = set(COLUMNS)
+    for r in rows:
+        for k in r:
+            if k not in seen:
+                seen.add(k)
+                factor_cols.append(k)
+    return [*COLUMNS, *factor_cols]
 
 
 def _family_settings(f) -> dict:
@@ -441,6 +587,6 @@ def _family_settings(f) -> dict:
     return out
 
 
-def run(controller_spec=None, **kwargs):
-    """``Study(controller_spec, **kwargs).run()``: the campaign's table in one call."""
-    return Study(controller_spec, **kwargs).run()
+def run(controller_spec=None, out=None, resume=False, **kwargs):
+    """``Study(controller_spec, **kwargs).run(out, resume)``: the campaign's table in one call."""
+    return Study(controller_spec, **kwargs).run(out=out, resume=resume)
