@@ -16,7 +16,7 @@ import os
 
 import numpy as np
 
-__all__ = ["animate", "link_segments", "MissingWriterError"]
+__all__ = ["animate", "animate_run", "link_segments", "model_of", "run_prefix", "MissingWriterError"]
 
 ANIMATION_EXTRA = 'pip install "uvms-osc[animation]"'
 
@@ -45,6 +45,83 @@ def link_segments(model) -> list[tuple[str, str]]:
         if np.linalg.norm(f.get("xyz", [0.0, 0.0, 0.0])) > 1e-9:
             pairs.append((f["link"], f["name"]))
     return pairs
+
+
+def run_prefix(run) -> str:
+    """The prefix of a saved run's files from what a user types: the prefix itself
+    (``DIR/runs/gsta``), or any of its files (``DIR/runs/gsta.npz``, ``.json``, ``.csv``)."""
+    run = os.fspath(run)
+    for ext in (".npz", ".json", ".csv"):
+        if run.endswith(ext):
+            return run[: -len(ext)]
+    return run
+
+
+def _rerun_hint(meta: dict) -> str:
+    name = meta.get("run") or "RUN"
+    study = meta.get("vehicle") or meta.get("scenario")
+    if isinstance(study, str) and study:
+        study = {"bluerov2_alpha": "bluerov2-alpha"}.get(study, study)
+        return f"uvms-osc reproduce --study {study} --runs {name} --out DIR"
+    return f"uvms-osc reproduce --study STUDY --runs {name} --out DIR"
+
+
+def model_of(result, which: str = "plant"):
+    """The model a saved run was made with, rebuilt from its metadata: ``"plant"`` (what
+    moved: what a playback draws) or ``"estimate"`` (the controller's model). No guessing: a
+    run saved without its model (before runs carried it) is a ValueError that says how to
+    run it again."""
+    from ._core import Model
+
+    if which not in ("plant", "estimate"):
+        raise ValueError(f"which: expected 'plant' or 'estimate', got {which!r}")
+    meta = getattr(result, "metadata", {}) or {}
+    d = meta.get(f"{which}_model")
+    if d is None:
+        raise ValueError(
+            f"the run has no {which} model in its metadata (runs saved before runs carried their "
+            f"model); run it again with this version to get one, e.g. `{_rerun_hint(meta)}`"
+        )
+    try:
+        return Model.from_dict(d)
+    except (ValueError, TypeError, KeyError) as exc:
+        raise ValueError(f"the run's {which}_model: {exc}") from exc
+
+
+def _study_frames(study: dict) -> tuple:
+    """``(base, end_effector)`` frames of a study's tasks, by role (None where absent)."""
+    frames = {t.get("role"): t.get("frame") for t in study.get("tasks", []) or [] if isinstance(t, dict)}
+    base = frames.get("base") or next((f for f in frames.values() if f), None)
+    return base, frames.get("end_effector")
+
+
+def animate_run(run, path, fps: int | None = None, every: int | None = None, **kwargs) -> int:
+    """Play back a saved run (its file prefix or one of its files, :func:`run_prefix`) on the
+    model it was made with (:func:`model_of`), with the frames, box and title of the study it
+    came from when its metadata names one. ``every`` defaults to a frame per 0.2 s (the
+    study's ``animation.every_s`` when it has one), ``fps`` to the study's or 25. Other
+    keyword arguments go to :func:`animate`. Returns the number of frames."""
+    from .simulation import SimulationResult
+
+    res = SimulationResult.load(run_prefix(run))
+    model = model_of(res, "plant")
+    study = res.metadata.get("study") or {}
+    anim = study.get("animation", {}) if isinstance(study, dict) else {}
+    base, ee = _study_frames(study) if isinstance(study, dict) else (None, None)
+    names = set(model.frame_names)
+    kwargs.setdefault("base", base if base in names else None)
+    kwargs.setdefault("end_effector", ee if ee in names else None)
+    if anim.get("box") is not None:
+        kwargs.setdefault("base_box", tuple(anim["box"]))
+    label = anim.get("title") or (study.get("vehicle", {}) or {}).get("label") or study.get("name")
+    if label:
+        kwargs.setdefault("title", f"{label}, {res.metadata['run']}" if res.metadata.get("run") else label)
+    dt = float(res.t[1] - res.t[0]) if res.t.size > 1 else 1.0
+    if every is None:
+        every = max(1, int(round(float(anim.get("every_s") or 0.2) / dt)))
+    if fps is None:
+        fps = int(anim.get("fps") or 25)
+    return animate(res, model, path, fps=fps, every=every, **kwargs)
 
 
 def _writer(path: str, fps: int):

@@ -4,7 +4,8 @@
   [--backend rust|reference|auto] [--animate] [--actuators] [--rank-transition hard|smooth]``:
   a study, its summary.json, runs, figures (the last two flags: the Eelume study only).
 - ``uvms-osc animate RUN --out FILE.gif|FILE.mp4 [--fps 25] [--every K]``: 3-D playback of a
-  saved run (``RUN`` is the prefix of ``RUN.npz``/``RUN.json``, e.g. ``DIR/runs/gsta``).
+  saved run on the model stored in it (``RUN`` is the prefix ``DIR/runs/gsta`` or a file
+  ``DIR/runs/gsta.npz``).
 - ``uvms-osc robustness --cases N --scales S... --out DIR [--resume] [...]``: a robustness
   campaign (:mod:`uvms_osc.robustness`), journaling its rows as they finish and writing
   ``cases.csv``, ``summary.json`` and ``robustness.png``; ``--resume`` continues it.
@@ -80,15 +81,18 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--no-figures", action="store_true", help="skip the figures")
     r.add_argument("--animate", action="store_true", help="also write pd.gif and gsta.gif (3-D playback)")
     a = sub.add_parser("animate", help="3-D playback of a saved run as GIF or MP4")
-    a.add_argument("run", help="prefix of a saved run (RUN.npz, RUN.json), e.g. DIR/runs/gsta")
-    a.add_argument("--out", required=True, help="output file, .gif (Pillow) or .mp4 (imageio-ffmpeg)")
-    a.add_argument("--fps", type=int, default=25, help="frames per second (default 25)")
-    a.add_argument("--every", type=int, default=None, help="every K-th sample is a frame (default: 0.2 s)")
     a.add_argument(
-        "--vehicle",
-        choices=("auto",) + SCENARIOS,
-        default="auto",
-        help="the run's vehicle (default: from the run's metadata)",
+        "run",
+        help="a saved run: its prefix (DIR/runs/gsta) or one of its files (DIR/runs/gsta.npz); "
+        "the model is the one stored in the run",
+    )
+    a.add_argument("--out", required=True, help="output file, .gif (Pillow) or .mp4 (imageio-ffmpeg)")
+    a.add_argument("--fps", type=int, default=None, help="frames per second (default: the study's, or 25)")
+    a.add_argument(
+        "--every",
+        type=int,
+        default=None,
+        help="every K-th sample is a frame (default: the study's animation.every_s, or 0.2 s)",
     )
 
     b = sub.add_parser(
@@ -149,30 +153,10 @@ def _parser() -> argparse.ArgumentParser:
 SCENARIOS = ("eelume", "bluerov2-alpha")
 
 
-def _vehicle_of(res, choice: str) -> str:
-    if choice != "auto":
-        return choice
-    if res.metadata.get("vehicle") == "bluerov2_alpha" or res.xi.shape[1] == 11:
-        return "bluerov2-alpha"
-    return "eelume"
-
-
 def _animate(args) -> int:
-    from .animation import animate
-    from .simulation import SimulationResult
+    from .animation import animate_run
 
-    res = SimulationResult.load(args.run)
-    vehicle = _vehicle_of(res, args.vehicle)
-    dt = float(res.t[1] - res.t[0]) if res.t.size > 1 else 1.0
-    every = args.every or max(1, int(round(0.2 / dt)))
-    if vehicle == "bluerov2-alpha":
-        from .vehicles import bluerov2_alpha
-
-        n = animate(res, bluerov2_alpha.model(), args.out, fps=args.fps, every=every, base_box=BLUEROV2_BOX)
-    else:
-        from . import eelume
-
-        n = animate(res, eelume.model(), args.out, fps=args.fps, every=every)
+    n = animate_run(args.run, args.out, fps=args.fps, every=args.every)
     print(f"{args.out}: {n} frames")
     return 0
 

@@ -54,17 +54,39 @@ def test_a_missing_mp4_writer_names_the_extra(short_run, tmp_path, monkeypatch):
         animation.animate(res, model, tmp_path / "x.avi")
 
 
-def test_cli_animate_a_saved_run(short_run, tmp_path, capsys):
+def test_cli_animate_a_saved_run_by_its_prefix_or_its_file_name(short_run, tmp_path, capsys):
+    """The model comes from the run (its plant_model), the prefix and the .npz both work."""
+    res, model = short_run
+    res.metadata["plant_model"] = bluerov2_alpha.model(bluerov2_alpha.PERTURBED).to_dict()
+    res.metadata["study"] = {
+        "name": "bluerov2_alpha",
+        "tasks": [{"role": "base", "frame": "base_link"}, {"role": "end_effector", "frame": "end_effector"}],
+        "animation": {"box": list(cli.BLUEROV2_BOX), "title": "BlueROV2-Alpha"},
+    }
+    res.save(str(tmp_path / "runs" / "gsta"))
+    for i, run in enumerate((tmp_path / "runs" / "gsta", tmp_path / "runs" / "gsta.npz")):
+        out = tmp_path / f"gsta{i}.gif"
+        argv = ["animate", str(run), "--out", str(out), "--every", "100", "--fps", "5"]
+        assert cli.main(argv) == 0
+        with Image.open(out) as im:
+            assert im.n_frames == 5
+        assert "5 frames" in capsys.readouterr().out
+    assert not (tmp_path / "runs" / "gsta.npz.npz").exists()
+    # the rebuilt model is the stored one, number for number
+    loaded = uvms_osc.SimulationResult.load(str(tmp_path / "runs" / "gsta"))
+    assert animation.model_of(loaded).to_dict() == res.metadata["plant_model"]
+
+
+def test_cli_animate_an_old_run_without_its_model_says_how_to_rerun(short_run, tmp_path, capsys):
     res, _ = short_run
-    res.metadata["vehicle"] = "bluerov2_alpha"
-    res.save(str(tmp_path / "gsta"))
-    out = tmp_path / "gsta.gif"
-    assert (
-        cli.main(["animate", str(tmp_path / "gsta"), "--out", str(out), "--every", "100", "--fps", "5"]) == 0
-    )
-    with Image.open(out) as im:
-        assert im.n_frames == 5
-    assert "5 frames" in capsys.readouterr().out
+    res.metadata.pop("plant_model", None)
+    res.metadata.update({"vehicle": "bluerov2_alpha", "run": "gsta"})
+    res.save(str(tmp_path / "old"))
+    assert cli.main(["animate", str(tmp_path / "old.npz"), "--out", str(tmp_path / "x.gif")]) == 2
+    err = capsys.readouterr().err
+    assert "no plant model in its metadata" in err
+    assert "uvms-osc reproduce --study bluerov2-alpha --runs gsta" in err
+    assert not (tmp_path / "x.gif").exists()
 
 
 def test_segments_follow_the_tree():
