@@ -97,28 +97,45 @@ def _parser() -> argparse.ArgumentParser:
 
     b = sub.add_parser(
         "robustness",
-        help="run PD and GSTA on many random perturbed plants per scale of the model error and "
+        help="run a study's laws on many random perturbed plants per scale of the model error and "
         "write cases.csv, summary.json and robustness.png",
     )
-    b.add_argument("--out", required=True, help="output directory")
-    b.add_argument("--cases", type=int, required=True, help="random plants per scale")
+    b.add_argument("--out", required=True, help="output directory (the campaign's; with --rerun, read)")
+    b.add_argument(
+        "--study",
+        default=None,
+        help="a shipped study (eelume, the default; bluerov2-alpha), a study file, or a study "
+        "registered under the entry-point group uvms_osc.studies",
+    )
+    b.add_argument("--cases", type=int, default=None, help="random plants per scale (required)")
     b.add_argument(
         "--scales",
         type=float,
         nargs="+",
-        required=True,
-        help="scales of the model error (0: perfect model, 1: Table 1's ratios)",
+        default=None,
+        help="scales of the model error (0: perfect model, 1: the family's ratios; required)",
     )
-    b.add_argument("--laws", nargs="+", default=["pd", "gsta"], choices=("pd", "gsta"))
+    b.add_argument("--laws", nargs="+", default=None, help="law sets of the study (default: all)")
     b.add_argument(
         "--family",
         nargs="+",
-        default=["table1"],
-        help="plant families, applied in order: table1 (default), restoring, current, generic",
+        default=None,
+        help="plant families, applied in order: table1, restoring, current, generic (default: "
+        "table1 for the Eelume, generic for any other vehicle)",
     )
-    b.add_argument("--t-final", type=float, default=60.0, help="simulated time per run, s (default 60)")
-    b.add_argument("--dt", type=float, default=0.01, help="step, s (default 0.01)")
+    b.add_argument(
+        "--t-final", type=float, default=None, help="simulated time per run, s (default: the study's)"
+    )
+    b.add_argument("--dt", type=float, default=None, help="step, s (default: the study's)")
     b.add_argument("--seed", type=int, default=0, help="campaign seed (default 0)")
+    b.add_argument(
+        "--rerun",
+        nargs=3,
+        metavar=("SCALE", "CASE", "LAW"),
+        default=None,
+        help="run one row of the campaign in --out alone (from its campaign.json: the study and "
+        "the case's seed), save it in full under --out/runs/ and print the row",
+    )
     b.add_argument(
         "--scheduler",
         default="threads",
@@ -170,18 +187,30 @@ def _robustness(args) -> int:
     import os
 
     from ._metadata import git_commit, package_version
-    from .robustness import Study, plot, summarize
+    from .robustness import Study, plot, rerun, run_name, summarize
     from .simulation import _jsonable
 
+    if args.rerun is not None:
+        scale, case, law = float(args.rerun[0]), int(args.rerun[1]), args.rerun[2]
+        row, res = rerun(args.out, scale, case, law)
+        prefix = os.path.join(args.out, "runs", run_name(scale, case, law))
+        res.save(prefix)
+        print(json.dumps(_jsonable(row), indent=1))
+        print(f"saved the run to {prefix}.npz (uvms-osc animate {prefix}.npz --out RUN.gif)")
+        return 0
+    missing = [opt for opt, v in (("--cases", args.cases), ("--scales", args.scales)) if v is None]
+    if missing:
+        raise ValueError(f"{' and '.join(missing)}: required (except with --rerun)")
     keep = [(float(s), int(c), law) for s, c, law in args.keep] if args.keep else None
     study = Study(
-        laws=tuple(args.laws),
+        study=args.study,
+        laws=None if args.laws is None else tuple(args.laws),
         scales=tuple(args.scales),
         cases=args.cases,
         seed=args.seed,
         t_final=args.t_final,
         dt=args.dt,
-        families=tuple(args.family),
+        families=None if args.family is None else tuple(args.family),
         scheduler=args.scheduler,
         workers=args.workers,
         chunk_size=args.chunk_size,
@@ -190,9 +219,13 @@ def _robustness(args) -> int:
     )
     df = study.run(out=args.out, resume=args.resume)
     n = len(df)
+    rank = study.rank_role
     summary = {
-        "description": "nominal-model task-priority OSC of the Eelume on random perturbed plants; "
-        "RMS errors over the samples where m_2 = 6; statistics over the runs whose status is ok",
+        "description": f"nominal-model task-priority OSC of study {study.spec.name!r} on random perturbed "
+        f"plants; RMS errors over the samples where the {rank} task has full rank ({study.rank_label}); "
+        "statistics over the runs whose status is ok",
+        "study": study.spec.name,
+        "rank_task": rank,
         "settings": study.settings(),
         "package_version": package_version(),
         "git_commit": git_commit(),
@@ -207,11 +240,14 @@ def _robustness(args) -> int:
     with open(os.path.join(args.out, "summary.json"), "w") as f:
         json.dump(_jsonable(summary), f, indent=2)
     if not args.no_figures and n:
+        label = study.spec.vehicle.get("label") or study.spec.name
+        fams = ", ".join(f.name for f in study.families)
         plot(
             summary["scales"],
             os.path.join(args.out, "robustness.png"),
-            title=f"{args.cases} plants per scale, families {', '.join(args.family)}, "
-            f"{args.t_final:g} s, seed {args.seed}",
+            title=f"{label}: {args.cases} plants per scale, families {fams}, "
+            f"{study.t_final:g} s, seed {args.seed}",
+            rank_label=study.rank_label,
         )
     print(
         f"{n} runs ({study.n_ran} this session) in {study.wall_time_s:.1f} s "

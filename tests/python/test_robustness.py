@@ -115,6 +115,19 @@ def test_generic_family_on_another_vehicle():
             np.testing.assert_allclose(got["added_mass"], np.array(nom["added_mass"]) * f_a, rtol=1e-14)
             assert got["volume"] == pytest.approx(nom["volume"] * s.factors[f"{n}_volume_factor"], rel=1e-14)
             np.testing.assert_allclose(got["com"], np.array(nom["com"]) * s.factors[f"{n}_com_factor"])
+            f_m = s.factors[f"{n}_mass_factor"]
+            assert 1 / 1.1 - 1e-12 <= f_m <= 1.1 + 1e-12
+            assert got["mass"] == pytest.approx(nom["mass"] * f_m, rel=1e-14)
+            np.testing.assert_allclose(got["inertia"], np.array(nom["inertia"]) * f_m, rtol=1e-14)
+    # the mass factors differ per link and case (they are drawn, not fixed)
+    f = [rb.sample_plant(spec, ["generic"], 1.0, rb.case_seed(0, c)).factors for c in range(5)]
+    assert len({round(x[f"{spec['links'][0]['name']}_mass_factor"], 12) for x in f}) == 5
+    # mass = 1 leaves the rigid body as it was, and the other draws do not move
+    plain = rb.sample_plant(spec, [rb.SpecPerturbation(mass=1.0)], 1.0, 7)
+    full = rb.sample_plant(spec, ["generic"], 1.0, 7)
+    for nom, a, b in zip(spec["links"], plain.spec["links"], full.spec["links"]):
+        assert a["mass"] == nom["mass"] and a["inertia"] == nom["inertia"]
+        assert a["added_mass"] == b["added_mass"] and a["volume"] == b["volume"]
     with pytest.raises(ValueError, match="table1"):
         rb.sample_plant(spec, ["table1"], 1.0, 0)
     with pytest.raises(ValueError, match="unknown 'nope'"):

@@ -14,7 +14,19 @@ Needs the ``robustness`` extra (pandas, tqdm, dask[distributed]): ``pip install
 """
 
 from .report import plot, summarize
-from .runner import COLUMNS, METRICS, SCENARIOS, Study, run, run_chunk, run_name
+from .runner import (
+    COLUMNS,
+    METRICS,
+    SCENARIOS,
+    Study,
+    default_families,
+    metric_columns,
+    rerun,
+    resolve_study,
+    run,
+    run_chunk,
+    run_name,
+)
 from .sampling import (
     FAMILIES,
     TABLE1_COEFFICIENTS,
@@ -34,6 +46,10 @@ __all__ = [
     "run",
     "run_chunk",
     "run_name",
+    "rerun",
+    "metric_columns",
+    "resolve_study",
+    "default_families",
     "COLUMNS",
     "METRICS",
     "SCENARIOS",

@@ -56,11 +56,23 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import eelume
 from .sampling import case_seed, resolve_family, sample_plant
 from .store import CHUNK_FAILED, CampaignStore, write_table
 
-__all__ = ["COLUMNS", "METRICS", "SCENARIOS", "Study", "run", "run_chunk", "run_name", "table_columns"]
+__all__ = [
+    "COLUMNS",
+    "METRICS",
+    "SCENARIOS",
+    "Study",
+    "run",
+    "rerun",
+    "run_chunk",
+    "run_name",
+    "table_columns",
+    "metric_columns",
+    "resolve_study",
+    "default_families",
+]
 
 #: The metric columns (the RMS ones are what summary.json and the figure summarise).
 METRICS = (
@@ -74,41 +86,113 @@ COLUMNS = ("scale", "case", "law", "seed", "status", *METRICS, "max_abs_tau", "t
 
 LAWS = ("pd", "gsta")
 
-
-def _eelume_study(model, t_final, dt, **kwargs):
-    from ..scenarios.eelume_study import eelume_study
-
-    return eelume_study(model, t_final=t_final, dt=dt, **kwargs)
+#: Old scenario names, kept as aliases of the shipped study they became.
+SCENARIOS = {"eelume_study": "eelume"}
 
 
-#: Scenarios by name: ``f(controller_model, t_final, dt, **kwargs) -> Scenario``. Task 0
-#: must be the base pose task and task 1 the end-effector pose task (the metrics' tasks).
-SCENARIOS = {"eelume_study": _eelume_study}
+def metric_columns(tasks) -> list:
+    """The metric columns of a study's tasks, named by role (``tasks``: ``(role, kind)``
+    pairs, in priority order): a pose task (``frame``) has ``<role>_position_rms`` (m) and
+    ``<role>_attitude_rms`` (rad), a position task ``<role>_position_rms``, any other task
+    with a frame ``<role>_error_rms`` (the norm of its error). Joint-space tasks (``joint``,
+    the posture) have none: they only resolve the redundancy. The Eelume's are
+    :data:`METRICS`."""
+    out = []
+    for role, kind in tasks:
+        if kind == "frame":
+            out += [f"{role}_position_rms", f"{role}_attitude_rms"]
+        elif kind == "position":
+            out.append(f"{role}_position_rms")
+        elif kind != "joint":
+            out.append(f"{role}_error_rms")
+    return out
 
 
-def _scenario(context, model):
-    try:
-        make = SCENARIOS[context["scenario"]]
-    except KeyError:
-        raise ValueError(
-            f"scenario: unknown {context['scenario']!r}; expected one of {sorted(SCENARIOS)}"
-        ) from None
-    return make(model, context["t_final"], context["dt"], **context["scenario_kwargs"])
+def _spec_from_plain(data: dict):
+    """The :class:`~uvms_osc.studies.StudySpec` of ``StudySpec.to_dict()``'s plain data,
+    without reading any file: on a worker the study's files need not exist (its models
+    come with the task as dicts). The client validated it."""
+    from ..options import RunOptions
+    from ..studies import StudySpec
+
+    fields = dict(data)
+    fields["tasks"] = tuple(dict(t) for t in fields["tasks"])
+    fields["run"] = RunOptions.from_dict(fields["run"], path="run")
+    return StudySpec(**fields)
 
 
-def _metrics(t, e_base, e_ee, rank2, tau) -> dict:
-    from ..study import rank_drop_time, tracking_rms
+@functools.lru_cache(maxsize=8)
+def _worker_study(key: str):
+    """A worker's study and plug-ins, once per process and study (``key``: its JSON)."""
+    import json
 
-    out = {m: (np.nan if v is None else v) for m, v in tracking_rms(e_base, e_ee, rank2).items()}
+    from ..studies import plugins
+
+    plugins.load_all()  # the kinds of user plug-ins (entry points) in this process too
+    return _spec_from_plain(json.loads(key))
+
+
+def _setup(context: dict, model):
+    """``(scenario, controller, options, metric tasks)`` of a chunk, on the controller's model."""
+    import json
+
+    from .._core import TaskPriorityController
+    from ..studies import build
+
+    spec = _worker_study(json.dumps(context["study"], sort_keys=True))
+    options = spec.run.replace(t_final=context["t_final"], dt=context["dt"])
+    spec = _replace_run(spec, options)
+    sc = build.scenario(spec, model)
+    kw = {"rank_threshold": _threshold(options.rank_threshold)}
+    if (options.rank_transition or "hard") != "hard":
+        kw["rank_transition"] = options.rank_transition
+        if options.transition_width is not None:
+            kw["transition_width"] = _threshold(options.transition_width)
+    controller = TaskPriorityController(model, sc.tasks, **kw)
+    info = [(t["role"], t["kind"], int(o.dim)) for t, o in zip(spec.tasks, sc.tasks)]
+    return sc, controller, options, info, spec.rank_task
+
+
+def _replace_run(spec, options):
+    import dataclasses
+
+    return dataclasses.replace(spec, run=options)
+
+
+def _threshold(x):
+    return list(x) if isinstance(x, tuple) else x
+
+
+def _metrics(t, errors, ranks, tau, info, rank_task) -> dict:
+    """A row's numbers: per task of :func:`metric_columns`, the RMS of its errors over the
+    samples where the rank task has full rank (``rank == dim``); the largest ``|tau_j|``;
+    the first time the rank task's rank is below its dimension."""
+    from ..studies.metrics import attitude_angle, rank_drop_time
+
+    full = np.asarray(ranks[rank_task]) == info[rank_task][2]
+    out: dict = {}
+
+    def rms(x):
+        x = x[full]
+        return float(np.sqrt(np.mean(x**2))) if x.size else np.nan
+
+    for (role, kind, _dim), e in zip(info, errors):
+        if kind == "frame":
+            out[f"{role}_position_rms"] = rms(np.linalg.norm(e[:, :3], axis=1))
+            out[f"{role}_attitude_rms"] = rms(attitude_angle(e[:, 3:]))
+        elif kind == "position":
+            out[f"{role}_position_rms"] = rms(np.linalg.norm(e, axis=1))
+        elif kind != "joint":
+            out[f"{role}_error_rms"] = rms(np.linalg.norm(e, axis=1))
     out["max_abs_tau"] = float(np.max(np.abs(tau))) if tau.size else np.nan
-    t_drop = rank_drop_time(t, rank2)
+    t_drop = rank_drop_time(t, ranks[rank_task], info[rank_task][2])
     out["t_rank_drop"] = np.nan if t_drop is None else t_drop
     return out
 
 
-def _failed_row(run: dict, status: str) -> dict:
+def _failed_row(run: dict, status: str, metrics) -> dict:
     row = {k: run[k] for k in ("scale", "case", "law", "seed")}
-    row.update({"status": status, **{m: np.nan for m in METRICS}})
+    row.update({"status": status, **{m: np.nan for m in metrics}})
     row.update({"max_abs_tau": np.nan, "t_rank_drop": np.nan, "steps": 0})
     row.update(run["factors"])
     return row
@@ -125,19 +209,13 @@ def _error_status(exc: BaseException) -> str:
     return f"error: {type(exc).__name__}: {exc}"
 
 
-def _row_of(run: dict, out: dict, b: int) -> dict:
+def _row_of(run: dict, out: dict, b: int, info, rank_task) -> dict:
     k = int(out["steps"][b])
     row = {key: run[key] for key in ("scale", "case", "law", "seed")}
     row["status"] = out["status"][b]
-    row.update(
-        _metrics(
-            out["t"][:k],
-            out["errors"][0][b, :k],
-            out["errors"][1][b, :k],
-            out["ranks"][1][b, :k],
-            out["tau"][b, :k],
-        )
-    )
+    errors = [e[b, :k] for e in out["errors"]]
+    ranks = [r[b, :k] for r in out["ranks"]]
+    row.update(_metrics(out["t"][:k], errors, ranks, out["tau"][b, :k], info, rank_task))
     row["steps"] = k
     row.update(run["factors"])
     return row
@@ -146,30 +224,35 @@ def _row_of(run: dict, out: dict, b: int) -> dict:
 def run_chunk(context: dict, runs: list, threads: int | None = 1) -> tuple[list, dict]:
     """Run a chunk of runs natively and summarise each (what a scheduler's task does).
 
-    ``context``: ``controller_spec`` (schema dict), ``scenario`` (a name in
-    :data:`SCENARIOS`), ``scenario_kwargs``, ``t_final``, ``dt``. ``runs``: dicts with
-    ``scale, case, law, seed, plant`` (schema dict), ``current`` (None or a 3-vector),
-    ``factors``, ``keep``. Plain data in, plain data out: ``(rows, kept)`` with ``kept``
-    mapping ``(scale, case, law)`` to the full :class:`~uvms_osc.SimulationResult`.
+    ``context`` (:meth:`Study.context`): ``study`` (the study as plain data,
+    ``StudySpec.to_dict()``), ``controller_spec`` (schema dict), ``t_final``, ``dt``,
+    ``metrics`` (the metric columns). ``runs``: dicts with ``scale, case, law, seed, plant``
+    (schema dict), ``current`` (None or a 3-vector), ``factors``, ``keep``. Plain data in,
+    plain data out: ``(rows, kept)`` with ``kept`` mapping ``(scale, case, law)`` to the
+    full :class:`~uvms_osc.SimulationResult`, whose metadata carries its plant's and
+    estimate's model dicts and the study.
 
     Never raises for a run: a run that raises (its plant or simulator cannot be built, or
     the native run itself fails) is a row whose status is ``"error: <Type>: <message>"``
     and the other runs of the chunk are unaffected; if what every run shares cannot be
     built (the controller's model, the scenario), every run of the chunk is such a row.
     """
-    from .._core import Model, Simulator, TaskPriorityController
+    from .._core import Model, Simulator
 
+    metrics = context["metrics"]
     try:
         estimate = Model.from_dict(context["controller_spec"])
-        sc = _scenario(context, estimate)
-        controller = TaskPriorityController(estimate, sc.tasks, rank_threshold=sc.rank_threshold)
+        sc, controller, options, info, rank_task = _setup(context, estimate)
     except Exception as exc:  # noqa: BLE001 - every run of the chunk reports it
-        return [_failed_row(run, _error_status(exc)) for run in runs], {}
+        return [_failed_row(run, _error_status(exc), metrics) for run in runs], {}
     sims, slots, rows = [], [], []
     for run in runs:
         try:
             plant = Model.from_dict(run["plant"])
-            kw = {} if run.get("current") is None else {"current": run["current"]}
+            current = run.get("current")
+            if current is None:
+                current = options.current
+            kw = {} if current is None else {"current": current}
             sim = Simulator(
                 plant,
                 controller,
@@ -177,12 +260,13 @@ def run_chunk(context: dict, runs: list, threads: int | None = 1) -> tuple[list,
                 sc.references,
                 sc.xi0,
                 sc.zeta0,
-                sc.t_final,
-                sc.dt,
+                options.t_final,
+                options.dt,
+                options.integrator,
                 **kw,
             )
         except Exception as exc:  # noqa: BLE001 - a plant that cannot even be built is a row
-            rows.append(_failed_row(run, f"error: {exc}"))
+            rows.append(_failed_row(run, f"error: {exc}", metrics))
             continue
         slots.append(len(rows))
         rows.append(None)
@@ -198,30 +282,41 @@ def run_chunk(context: dict, runs: list, threads: int | None = 1) -> tuple[list,
             try:
                 batches.append(([i], [sim], _run_batch([sim], 1)))
             except Exception as exc:  # noqa: BLE001 - this run is a row with the error
-                rows[i] = _failed_row(runs[i], _error_status(exc))
+                rows[i] = _failed_row(runs[i], _error_status(exc), metrics)
     for idx, batch_sims, out in batches:
         for b, (i, sim) in enumerate(zip(idx, batch_sims)):
             run = runs[i]
             try:
-                rows[i] = _row_of(run, out, b)
+                rows[i] = _row_of(run, out, b, info, rank_task)
                 if run.get("keep"):
                     res = sim.result()
-                    res.metadata.update({"scale": run["scale"], "case": run["case"], "seed": run["seed"]})
+                    res.metadata.update(
+                        {
+                            "scale": run["scale"],
+                            "case": run["case"],
+                            "seed": run["seed"],
+                            "run": run_name(run["scale"], run["case"], run["law"]),
+                            "law": run["law"],
+                            "study": context["study"],
+                            "plant_model": run["plant"],
+                            "estimate_model": context["controller_spec"],
+                        }
+                    )
                     kept[(run["scale"], run["case"], run["law"])] = res
             except Exception as exc:  # noqa: BLE001 - its summary failed: a row with the error
-                rows[i] = _failed_row(run, _error_status(exc))
+                rows[i] = _failed_row(run, _error_status(exc), metrics)
     del batches
     return rows, kept
 
 
-def _chunk_result(get, chunk):
+def _chunk_result(get, chunk, metrics):
     """``get()``'s ``(rows, kept)``; if the chunk itself failed (a worker died every time it
     ran it, a bug), its runs become rows whose status says why (:data:`~.store.CHUNK_FAILED`),
     so the rest of the campaign is kept, and a resume runs them again."""
     try:
         return get()
     except Exception as exc:  # noqa: BLE001 - reported in the rows, not lost
-        return [_failed_row(run, f"{CHUNK_FAILED}{type(exc).__name__}: {exc}") for run in chunk], {}
+        return [_failed_row(run, f"{CHUNK_FAILED}{type(exc).__name__}: {exc}", metrics) for run in chunk], {}
 
 
 @contextlib.contextmanager
@@ -250,27 +345,38 @@ def _as_key_test(keep_runs):
 class Study:
     """A robustness campaign (see the module docstring); :meth:`run` returns the table.
 
+    ``study``: the study whose controller, tasks, laws, references and run options every run
+    uses (a :class:`~uvms_osc.studies.StudySpec`, a shipped name such as ``"eelume"`` or
+    ``"bluerov2-alpha"``, a study file, a user study registered under the entry-point group
+    ``uvms_osc.studies``, or a study as plain data); default the Eelume study, the seed's.
+    ``overrides`` are layered over it (as :func:`uvms_osc.studies.load`'s).
     ``controller_spec``: the controller's (nominal) model as a schema dict, also the centre
-    of the plant families (default: the Eelume at Table 1's nominal values). ``families``:
-    names in :data:`~.sampling.FAMILIES` or family objects, applied in order.
-    ``keep_runs``: ``(scale, case, law)`` keys, or a predicate ``f(scale, case, law)``.
+    of the plant families (default: the study's vehicle). ``laws``: law sets of the study
+    (default: all of them). ``t_final``, ``dt``: default the study's. ``families``: names
+    in :data:`~.sampling.FAMILIES` or family objects, applied in order (default ``table1``
+    where it applies, the Eelume, else ``generic``). ``keep_runs``: ``(scale, case, law)``
+    keys, or a predicate ``f(scale, case, law)``. ``scenario="eelume_study"`` and
+    ``scenario_kwargs={"rank_threshold": eps}`` are the older spelling of ``study="eelume"``
+    and ``overrides={"run": {"rank_threshold": eps}}``.
     """
 
     controller_spec: dict | None = None
-    scenario: str = "eelume_study"
+    scenario: str | None = None
     scenario_kwargs: dict = field(default_factory=dict)
-    laws: tuple = LAWS
+    laws: tuple | None = None
     scales: tuple = (0.0, 0.5, 1.0, 1.5, 2.0)
     cases: int = 20
     seed: int = 0
-    t_final: float = 60.0
-    dt: float = 0.01
-    families: tuple = ("table1",)
+    t_final: float | None = None
+    dt: float | None = None
+    families: tuple | None = None
     scheduler: str = "threads"
     workers: int | None = None
     chunk_size: int | None = None
     progress: bool = True
     keep_runs: object = None
+    study: object = None
+    overrides: object = None
     #: filled by run(): the kept runs, whether Ctrl-C stopped it, the wall time (s)
     runs: dict = field(default_factory=dict, init=False)
     interrupted: bool = field(default=False, init=False)
@@ -279,29 +385,45 @@ class Study:
     wall_time_s: float | None = field(default=None, init=False)
 
     def __post_init__(self):
+        from ..studies import build
+
+        self.spec = resolve_study(self.study, self.scenario, self.scenario_kwargs, self.overrides)
+        spec = self.spec
+        if self.scenario is None:
+            self.scenario = spec.name
         if self.controller_spec is None:
-            self.controller_spec = eelume.spec(eelume.NOMINAL)
+            self.controller_spec = build.model_dict(spec.vehicle, "vehicle")
         self.scales = tuple(float(s) for s in self.scales)
         for s in self.scales:
             if not (math.isfinite(s) and s >= 0.0):
                 raise ValueError(f"scales: expected finite numbers >= 0, got {s!r}")
+        if self.laws is None:
+            self.laws = tuple(spec.laws)
         if isinstance(self.laws, str):
             self.laws = (self.laws,)
         self.laws = tuple(self.laws)
         for law in self.laws:
-            if law not in LAWS:
-                raise ValueError(f"laws: unknown law {law!r}; expected some of {list(LAWS)}")
+            if law not in spec.laws:
+                raise ValueError(f"laws: unknown law {law!r}; study {spec.name!r} has {', '.join(spec.laws)}")
+        if self.families is None:
+            self.families = default_families(self.controller_spec)
         if isinstance(self.families, str):
             self.families = (self.families,)
         self.families = tuple(resolve_family(f) for f in self.families)
         if isinstance(self.cases, bool) or not isinstance(self.cases, (int, np.integer)) or self.cases < 1:
             raise ValueError(f"cases: expected a positive integer, got {self.cases!r}")
-        if not (
-            math.isfinite(self.t_final) and self.t_final > 0.0 and math.isfinite(self.dt) and self.dt > 0.0
-        ):
-            raise ValueError("t_final and dt: expected positive finite numbers")
-        if self.scenario not in SCENARIOS:
-            raise ValueError(f"scenario: unknown {self.scenario!r}; expected one of {sorted(SCENARIOS)}")
+        self.t_final = spec.run.t_final if self.t_final is None else self.t_final
+        self.dt = spec.run.dt if self.dt is None else self.dt
+        for name in ("t_final", "dt"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0.0):
+                raise ValueError(f"{name}: expected a positive finite number of seconds, got {v!r}")
+            setattr(self, name, float(v))
+        if spec.run.control_dt is not None or spec.run.record != "control":
+            raise ValueError(
+                f"study {spec.name!r}: run.control_dt and run.record: campaigns run the native loop, "
+                "one control update per step"
+            )
         if not (self.scheduler in ("threads", "dask") or str(self.scheduler).startswith("tcp://")):
             raise ValueError(
                 f"scheduler: expected 'threads', 'dask' or 'tcp://HOST:PORT', got {self.scheduler!r}"
@@ -312,20 +434,46 @@ class Study:
             not isinstance(self.chunk_size, (int, np.integer)) or self.chunk_size < 1
         ):
             raise ValueError(f"chunk_size: expected a positive integer, got {self.chunk_size!r}")
+        self.metrics = tuple(metric_columns((t["role"], t["kind"]) for t in spec.tasks))
+        self.columns = (
+            "scale",
+            "case",
+            "law",
+            "seed",
+            "status",
+            *self.metrics,
+            "max_abs_tau",
+            "t_rank_drop",
+            "steps",
+        )
 
     # ------------------------------------------------------------------------ the work
     @property
     def n_runs(self) -> int:
         return len(self.scales) * self.cases * len(self.laws)
 
+    @property
+    def rank_label(self) -> str:
+        """``m_i = d``: the rank task (1-based, the paper's notation) at full rank."""
+        from .._core import Model
+        from ..studies import build
+
+        dim = int(build.tasks(self.spec, Model.from_dict(self.controller_spec))[self.spec.rank_task].dim)
+        return f"m_{self.spec.rank_task + 1} = {dim}"
+
+    @property
+    def rank_role(self) -> str:
+        """The role of the task whose rank the metrics follow (the study's ``rank_task``)."""
+        return self.spec.roles[self.spec.rank_task]
+
     def context(self) -> dict:
-        """What every task needs besides its runs: plain data."""
+        """What every task needs besides its runs: plain data (the study, not its files)."""
         return {
+            "study": self.spec.to_dict(),
             "controller_spec": self.controller_spec,
-            "scenario": self.scenario,
-            "scenario_kwargs": dict(self.scenario_kwargs),
             "t_final": float(self.t_final),
             "dt": float(self.dt),
+            "metrics": list(self.metrics),
         }
 
     def iter_runs(self, skip=None):
@@ -352,6 +500,60 @@ class Study:
                         "factors": plant.factors,
                         "keep": bool(keep(scale, case, law)),
                     }
+
+    def rerun(self, scale: float, case: int, law: str, seed: int | None = None):
+        """One row of this campaign run alone, from its case's seed and the study: ``(row,
+        result)``, the row as the campaign computes it (bitwise the same numbers) and the
+        run in full (a :class:`~uvms_osc.SimulationResult` carrying its models and the
+        study). ``seed`` is the row's ``seed`` column (default ``case_seed(self.seed,
+        case)``)."""
+        scale = float(scale)
+        if law not in self.laws:
+            raise ValueError(f"law: expected one of {list(self.laws)}, got {law!r}")
+        seed = case_seed(self.seed, int(case)) if seed is None else int(seed)
+        plant = sample_plant(self.controller_spec, self.families, scale, seed)
+        run = {
+            "scale": scale,
+            "case": int(case),
+            "law": law,
+            "seed": seed,
+            "plant": plant.spec,
+            "current": plant.current,
+            "factors": plant.factors,
+            "keep": True,
+        }
+        rows, kept = run_chunk(self.context(), [run], 1)
+        return rows[0], kept.get((scale, int(case), law))
+
+    @classmethod
+    def from_directory(cls, out: str, **kwargs) -> Study:
+        """The campaign whose directory is ``out``, from its ``campaign.json`` (the study,
+        the controller's model, laws, scales, cases, seed, horizon, step, families);
+        ``kwargs`` set the rest (scheduler, workers, ...). A family that is not built in
+        must be passed again as ``families=``."""
+        import json
+
+        path = os.path.join(out, "campaign.json")
+        try:
+            with open(path) as f:
+                settings = json.load(f)["settings"]
+        except FileNotFoundError:
+            raise ValueError(f"{path}: no campaign here (a campaign directory has campaign.json)") from None
+        fams = kwargs.pop("families", None)
+        if fams is None:
+            fams = tuple(_family_from_settings(f, path) for f in settings["families"])
+        return cls(
+            settings["controller_spec"],
+            study=settings["study"],
+            laws=tuple(settings["laws"]),
+            scales=tuple(settings["scales"]),
+            cases=settings["cases"],
+            seed=settings["seed"],
+            t_final=settings["t_final"],
+            dt=settings["dt"],
+            families=fams,
+            **kwargs,
+        )
 
     def _chunks(self, size, skip=None):
         it = self.iter_runs(skip)
@@ -434,7 +636,7 @@ class Study:
             ordered = self.ordered_rows(rows)
             if store is not None:
                 store.close()
-                write_table(ordered, table_columns(ordered), store.path("cases.csv"))
+                write_table(ordered, table_columns(ordered, self.columns), store.path("cases.csv"))
         return self._table(ordered)
 
     def _keys(self) -> set:
@@ -445,7 +647,9 @@ class Study:
         size = self.chunk_size or max(8, 2 * threads)
         ctx = self.context()
         for chunk in self._chunks(size, skip):
-            out, kept = _chunk_result(functools.partial(run_chunk, ctx, chunk, threads), chunk)
+            out, kept = _chunk_result(
+                functools.partial(run_chunk, ctx, chunk, threads), chunk, ctx["metrics"]
+            )
             done(out, kept)
 
     def _run_dask(self, done, skip):
@@ -505,7 +709,7 @@ class Study:
                     )
                     retry.extend(chunk)
                 else:
-                    out, kept = _chunk_result(f.result, chunk)
+                    out, kept = _chunk_result(f.result, chunk, ctx["metrics"])
                     done(out, kept)
                 f.release()
                 top_up()
@@ -528,7 +732,7 @@ class Study:
     def _table(self, rows):
         import pandas as pd
 
-        df = pd.DataFrame(rows, columns=table_columns(rows))
+        df = pd.DataFrame(rows, columns=table_columns(rows, self.columns))
         df = df.astype({"case": "int64", "seed": "int64", "steps": "int64"}) if len(df) else df
         return df
 
@@ -538,7 +742,7 @@ class Study:
         runs are not among them: they never change a row."""
         return {
             "scenario": self.scenario,
-            "scenario_kwargs": dict(self.scenario_kwargs),
+            "study": self.spec.to_dict(),
             "controller_spec": self.controller_spec,
             "laws": list(self.laws),
             "scales": list(self.scales),
@@ -552,9 +756,39 @@ class Study:
     def settings(self) -> dict:
         """The campaign's settings (for summary.json): plain data."""
         out = self.result_settings()
-        del out["controller_spec"]
+        del out["controller_spec"], out["study"]
         out.update({"scheduler": self.scheduler, "workers": self.workers, "chunk_size": self.chunk_size})
         return out
+
+
+def _family_from_settings(settings: dict, path: str):
+    """A built-in family from its :func:`_family_settings` (its fields as plain data)."""
+    import dataclasses
+
+    from .sampling import FAMILIES
+
+    name = settings.get("name")
+    if name not in FAMILIES:
+        raise ValueError(
+            f"{path}: family {name!r} is not built in; pass it again"
+            " (Study.from_directory(..., families=...))"
+        )
+    proto = FAMILIES[name]
+    kw = {}
+    for f in dataclasses.fields(proto):
+        if f.name in settings:
+            v, default = settings[f.name], getattr(proto, f.name)
+            kw[f.name] = (
+                type(default)(**v) if dataclasses.is_dataclass(default) and isinstance(v, dict) else v
+            )
+    return type(proto)(**kw)
+
+
+def rerun(out: str, scale: float, case: int, law: str, **kwargs):
+    """Row ``(scale, case, law)`` of the campaign in directory ``out``, run alone:
+    ``Study.from_directory(out, **kwargs).rerun(scale, case, law)``, i.e. ``(row,
+    result)``."""
+    return Study.from_directory(out, progress=False, **kwargs).rerun(scale, case, law)
 
 
 def run_name(scale: float, case: int, law: str) -> str:
@@ -566,16 +800,58 @@ def _saved(store, key) -> bool:
     return os.path.exists(store.path("runs", run_name(*key) + ".npz"))
 
 
-def table_columns(rows) -> list:
-    """:data:`COLUMNS`, then the factor columns in the order they first appear in ``rows``."""
+def table_columns(rows, columns=COLUMNS) -> list:
+    """``columns`` (a study's: :attr:`Study.columns`; the Eelume's are :data:`COLUMNS`), then
+    the factor columns in the order they first appear in ``rows``."""
     factor_cols: list = []
-    seen = set(COLUMNS)
+    seen = set(columns)
     for r in rows:
         for k in r:
             if k not in seen:
                 seen.add(k)
                 factor_cols.append(k)
-    return [*COLUMNS, *factor_cols]
+    return [*columns, *factor_cols]
+
+
+def default_families(controller_spec: dict) -> tuple:
+    """``("table1",)`` for a vehicle the Table 1 family perturbs (the Eelume), else
+    ``("generic",)``."""
+    from .. import eelume
+
+    names = tuple(link.get("name") for link in controller_spec.get("links", []))
+    return ("table1",) if names == eelume.LINK_NAMES else ("generic",)
+
+
+def resolve_study(study=None, scenario=None, scenario_kwargs=None, overrides=None):
+    """The :class:`~uvms_osc.studies.StudySpec` of a campaign: ``study`` as
+    :class:`Study` takes it, with the older ``scenario``/``scenario_kwargs`` mapped on it and
+    ``overrides`` layered over it."""
+    from ..studies import StudySpec, load, plugins
+
+    plugins.load_all()  # user kinds, before the study's kinds are checked
+    over = []
+    if scenario is not None:
+        if scenario not in SCENARIOS:
+            raise ValueError(f"scenario: unknown {scenario!r}; expected one of {sorted(SCENARIOS)}")
+        if study is None:
+            study = SCENARIOS[scenario]
+    for k, v in dict(scenario_kwargs or {}).items():
+        if k != "rank_threshold":
+            raise ValueError(
+                f"scenario_kwargs: unknown {k!r} (use overrides, e.g. {{'run': {{'{k}': ...}}}})"
+            )
+        over.append({"run": {"rank_threshold": v}})
+    if overrides is not None:
+        over.append(overrides)
+    if study is None:
+        study = "eelume"
+    if isinstance(study, dict):
+        study = StudySpec.from_dict(study)
+    elif isinstance(study, str) and not os.path.exists(study):
+        found = plugins.find_study(study)
+        if found is not None:
+            study = found
+    return load(study, over or None)
 
 
 def _family_settings(f) -> dict:

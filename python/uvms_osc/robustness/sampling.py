@@ -15,8 +15,8 @@ model error, from its own random stream. Four are built in (:data:`FAMILIES`):
   ``U ~ U(0, 0.3 m/s * scale)`` in a uniformly random horizontal direction. The plant feels
   it (``Simulator(current=...)``); the controller's model does not know it.
 - :class:`SpecPerturbation` (``"generic"``, any vehicle): per link, the added mass, the
-  damping, the volume and the CoG vector are each multiplied by ``r ** (scale * u)``, with a
-  ratio ``r`` per quantity (defaults 3, 3, 1.03 and 1.1).
+  damping, the volume, the CoG vector and the mass (with the inertia) are each multiplied by
+  ``r ** (scale * u)``, with a ratio ``r`` per quantity (defaults 3, 3, 1.03, 1.1 and 1.1).
 
 Reproducibility: case ``c`` of a campaign with seed ``s`` has the seed
 :func:`case_seed` ``(s, c)``; each family draws from a stream spawned from that seed and
@@ -163,18 +163,31 @@ class Current:
 
 @dataclass(frozen=True)
 class SpecPerturbation:
-    """Any vehicle: per link, added mass, damping, volume and the CoG vector each times
-    ``r ** (scale * u)``, ``u ~ U(-1, 1)`` per link and quantity.
+    """Any vehicle: per link, added mass, damping, volume, the CoG vector and the mass each
+    times ``r ** (scale * u)``, ``u ~ U(-1, 1)`` per link and quantity, with a ratio ``r``
+    per quantity.
+
+    The defaults say how well each is typically known: added mass and damping within a
+    factor 3 either way at scale 1 (they come from strip theory, empirical formulas or a
+    tow tank, and Table 1's ratios are of that size), displaced volume within 3 % and the
+    CoG within 10 % of its offset (weighed and balanced on the bench), mass within 10 %
+    (payload, flooded volumes, trim weights). The mass factor multiplies the link's
+    inertia too (the same shape, denser or lighter), so the rigid body stays physical;
+    mass and volume are drawn apart, so the weight-buoyancy balance is perturbed as well.
 
     Damping: a ``slender_cylinder`` link has its four drag coefficients (``C_d1, C_d4, C_dC,
     C_dL``) scaled, which scales its whole damping wrench; a ``diagonal`` link has both
-    vectors scaled. Factors ``<link>_added_mass_factor`` and so on.
+    vectors scaled. Factors ``<link>_added_mass_factor``, ``<link>_damping_factor``,
+    ``<link>_volume_factor``, ``<link>_com_factor``, ``<link>_mass_factor``. (The mass
+    factors are drawn after every link's other four, so adding them left those draws as
+    they were.) ``mass=1`` leaves masses and inertias untouched.
     """
 
     added_mass: float = 3.0
     damping: float = 3.0
     volume: float = 1.03
     com: float = 1.1
+    mass: float = 1.1
     name: ClassVar[str] = "generic"
 
     def apply(self, sample: PlantSample, rng: np.random.Generator, scale: float) -> None:
@@ -207,6 +220,12 @@ class SpecPerturbation:
                     f"{n}_com_factor": f_c,
                 }
             )
+        for link in sample.spec["links"]:
+            f_m = _factor(self.mass, scale, rng.uniform(-1.0, 1.0))
+            link["mass"] = float(link["mass"]) * f_m
+            if link.get("inertia") is not None:
+                link["inertia"] = (np.asarray(link["inertia"], dtype=float) * f_m).tolist()
+            sample.factors[f"{link['name']}_mass_factor"] = f_m
 
 
 #: The built-in families, by the names the command line takes.
