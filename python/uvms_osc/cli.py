@@ -175,8 +175,32 @@ def _parser() -> argparse.ArgumentParser:
         help="continue the campaign in --out: run only the rows its journal (rows.jsonl) lacks; "
         "the settings must be the same",
     )
+    b.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a key of the study file, e.g. --set run.rank_threshold=0.01 (repeatable)",
+    )
     b.add_argument("--no-progress", action="store_true", help="no progress bar")
     b.add_argument("--no-figures", action="store_true", help="skip robustness.png")
+
+    n = sub.add_parser(
+        "new-study",
+        help="write a complete, commented study file for a vehicle from its URDF (base station "
+        "keeping, an end-effector reach inside the workspace, a posture task; gains, thresholds "
+        "and dt derived from the model)",
+    )
+    n.add_argument("--urdf", required=True, help="the vehicle's URDF")
+    n.add_argument("--hydrodynamics", default=None, help="its hydrodynamics sidecar TOML (docs/urdf.md)")
+    n.add_argument(
+        "--end-effector", default=None, help="the frame to move (default: the deepest frame of the tree)"
+    )
+    n.add_argument("--base-link", default=None, help="the floating base, if not the URDF's root")
+    n.add_argument("--integrator", choices=("euler", "rk4", "euler_exp"), default="euler")
+    n.add_argument("--name", default=None, help="the study's name (default: the URDF robot's)")
+    n.add_argument("--out", required=True, help="the study file to write (study.toml)")
     return p
 
 
@@ -229,6 +253,7 @@ def _robustness(args) -> int:
         chunk_size=args.chunk_size,
         progress=not args.no_progress,
         keep_runs=keep,
+        overrides=list(args.overrides) or None,
     )
     df = study.run(out=args.out, resume=args.resume)
     n = len(df)
@@ -271,6 +296,28 @@ def _robustness(args) -> int:
     return 130 if study.interrupted else 0
 
 
+def _new_study(args) -> int:
+    from .studies.new_study import new_study
+
+    r = new_study(
+        args.urdf,
+        args.out,
+        hydrodynamics=args.hydrodynamics,
+        end_effector=args.end_effector,
+        base_link=args.base_link,
+        integrator=args.integrator,
+        name=args.name,
+    )
+    what = "pose" if r["kind"] == "frame" else "position"
+    print(
+        f"{args.out}: study {r['name']!r}, end-effector {r['end_effector']!r} ({what}), "
+        f"reach {r['reach_offset']} m, dt {r['dt']:g} s, t_final {r['t_final']:g} s, "
+        f"{r['thrusters']} thrusters"
+    )
+    print(f"next: uvms-osc reproduce --study {args.out} --out DIR")
+    return 0
+
+
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     if args.command == "animate":
@@ -286,6 +333,12 @@ def main(argv=None) -> int:
             print(f"uvms-osc: error: {exc}", file=sys.stderr)
             return 2
         return 0
+    if args.command == "new-study":
+        try:
+            return _new_study(args)
+        except (RuntimeError, ValueError, TypeError, KeyError, OSError) as exc:
+            print(f"uvms-osc: error: {exc}", file=sys.stderr)
+            return 2
     if args.command == "robustness":
         try:
             return _robustness(args)

@@ -116,7 +116,7 @@ def test_generic_family_on_another_vehicle():
             assert got["volume"] == pytest.approx(nom["volume"] * s.factors[f"{n}_volume_factor"], rel=1e-14)
             np.testing.assert_allclose(got["com"], np.array(nom["com"]) * s.factors[f"{n}_com_factor"])
             f_m = s.factors[f"{n}_mass_factor"]
-            assert 1 / 1.1 - 1e-12 <= f_m <= 1.1 + 1e-12
+            assert 1 / 1.05 - 1e-12 <= f_m <= 1.05 + 1e-12
             assert got["mass"] == pytest.approx(nom["mass"] * f_m, rel=1e-14)
             np.testing.assert_allclose(got["inertia"], np.array(nom["inertia"]) * f_m, rtol=1e-14)
     # the mass factors differ per link and case (they are drawn, not fixed)

@@ -16,7 +16,7 @@ model error, from its own random stream. Four are built in (:data:`FAMILIES`):
   it (``Simulator(current=...)``); the controller's model does not know it.
 - :class:`SpecPerturbation` (``"generic"``, any vehicle): per link, the added mass, the
   damping, the volume, the CoG vector and the mass (with the inertia) are each multiplied by
-  ``r ** (scale * u)``, with a ratio ``r`` per quantity (defaults 3, 3, 1.03, 1.1 and 1.1).
+  ``r ** (scale * u)``, with a ratio ``r`` per quantity (defaults 3, 3, 1.03, 1.1 and 1.05).
 
 Reproducibility: case ``c`` of a campaign with seed ``s`` has the seed
 :func:`case_seed` ``(s, c)``; each family draws from a stream spawned from that seed and
@@ -170,8 +170,8 @@ class SpecPerturbation:
     The defaults say how well each is typically known: added mass and damping within a
     factor 3 either way at scale 1 (they come from strip theory, empirical formulas or a
     tow tank, and Table 1's ratios are of that size), displaced volume within 3 % and the
-    CoG within 10 % of its offset (weighed and balanced on the bench), mass within 10 %
-    (payload, flooded volumes, trim weights). The mass factor multiplies the link's
+    CoG within 10 % of its offset and the mass within 5 % (weighed and balanced on the bench;
+    payload, flooded volumes and trim weights are what is left). The mass factor multiplies the link's
     inertia too (the same shape, denser or lighter), so the rigid body stays physical;
     mass and volume are drawn apart, so the weight-buoyancy balance is perturbed as well.
 
@@ -187,7 +187,7 @@ class SpecPerturbation:
     damping: float = 3.0
     volume: float = 1.03
     com: float = 1.1
-    mass: float = 1.1
+    mass: float = 1.05
     name: ClassVar[str] = "generic"
 
     def apply(self, sample: PlantSample, rng: np.random.Generator, scale: float) -> None:

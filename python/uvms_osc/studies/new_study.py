@@ -229,7 +229,9 @@ def new_study(
         ev = np.asarray(ev, dtype=float)
         # the task's own eigenvalues if it has full rank at the start, else (a posture with
         # no freedom left) those of the task alone: a threshold above the numerical zeros
-        lam = float(np.min(ev)) if ev.size and np.min(ev) > 1e-6 * float(np.max(free)) else float(np.min(free))
+        lam = (
+            float(np.min(ev)) if ev.size and np.min(ev) > 1e-6 * float(np.max(free)) else float(np.min(free))
+        )
         eps.append(float(_fmt(0.1 * lam, 2)))
     study_name = name or _study_name(urdf)
     base_dir = os.path.dirname(os.path.abspath(out)) or "."
@@ -374,19 +376,39 @@ regularization = 1e-6  # Tikhonov weight (N^-2): a unique, continuous allocation
         else "# [allocation]: the vehicle has no thrusters, so no actuated runs\n"
     )
     offsets = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], k["offset"], k["offset"]]
+    reach = _fmt(math.dist(k["offset"], [0, 0, 0]))
+    desc = (
+        f"{name}: the base holds station while the end-effector reaches {reach} m and holds; "
+        "nominal-model task-priority OSC, plant perturbed (generic family, scale 1) unless the run "
+        "name ends in _perfect"
+    )
+    what = (
+        "its pose"
+        if k["kind"] == "frame"
+        else "its position (fewer than 6 joints cannot also hold its attitude with the base held)"
+    )
+    g = _fmt(gsta_base)
+    gsta_base_line = f'base = {{ kind = "gsta", A = {g}, B = {g}, L = 1.0, Omega = {g}, eps = 0.01 }}'
+    a = _fmt(a_ee)
+    gsta_ee_line = f'end_effector = {{ kind = "gsta", A = {a}, B = {a}, L = 1.0, Omega = {a}, eps = 0.01 }}'
+    box_line = (
+        f"box = {_fmt(box)}  # the base as the box of its mass and inertia (drawing only)"
+        if box
+        else "# box = [length, width, height]  # to draw the base as a box"
+    )
     return f"""# A study of {name}, written by `uvms-osc new-study` from its URDF: a starting point to
 # edit. docs/study-file.md has every key; each number below says where it came from.
 #   uvms-osc reproduce --study THIS_FILE --out DIR            PD and GSTA, perturbed and perfect
 #   uvms-osc reproduce --study THIS_FILE --actuators ...      also through the thrusters
 #   uvms-osc robustness --study THIS_FILE --family generic --cases 20 --scales 0 1 2 --out DIR
 name = "{name}"
-description = "{name}: the base holds station while the end-effector reaches {_fmt(math.dist(k["offset"], [0, 0, 0]))} m and holds; nominal-model task-priority OSC, plant perturbed (generic family, scale 1) unless the run name ends in _perfect"
+description = "{desc}"
 
 [vehicle]  # the controller's model (paths relative to this file)
 {urdf_lines}label = "{name}"
 
 [plant]  # the simulated plant: the generic family at scale 1 (docs/study-file.md): per link,
-# added mass and damping within x3, volume 3 %, CoG 10 %, mass 10 %, drawn from seed 0
+# added mass and damping within x3, volume 3 %, CoG 10 %, mass 5 %, drawn from seed 0
 family = "generic"
 scale = 1.0
 seed = 0
@@ -403,7 +425,7 @@ role = "base"
 kind = "frame"
 frame = "{k["root"]}"
 
-[[tasks]]  # {k["chain"]} joints move {k["ee"]!r}: {"its pose" if k["kind"] == "frame" else "its position (fewer than 6 joints cannot also hold its attitude with the base held)"}
+[[tasks]]  # {k["chain"]} joints move {k["ee"]!r}: {what}
 role = "end_effector"
 kind = "{k["kind"]}"
 frame = "{k["ee"]}"
@@ -421,8 +443,8 @@ posture = {{ kind = "pd", kp = 1.0, kd = 2.0 }}
 
 # GSTA with the same linear part as PD: A = B = Omega = sqrt(kp), L = 1.
 [laws.gsta]
-base = {{ kind = "gsta", A = {_fmt(gsta_base)}, B = {_fmt(gsta_base)}, L = 1.0, Omega = {_fmt(gsta_base)}, eps = 0.01 }}
-end_effector = {{ kind = "gsta", A = {_fmt(a_ee)}, B = {_fmt(a_ee)}, L = 1.0, Omega = {_fmt(a_ee)}, eps = 0.01 }}
+{gsta_base_line}
+{gsta_ee_line}
 posture = {{ kind = "pd", kp = 1.0, kd = 2.0 }}
 
 [references.base]  # hold the initial pose
@@ -461,6 +483,6 @@ reach_label = "first joint"
 runs = ["pd", "gsta"]
 fps = 10
 every_s = 0.5
-{"box = " + _fmt(box) + "  # the base as the box of its mass and inertia (drawing only)" if box else "# box = [length, width, height]  # to draw the base as a box"}
+{box_line}
 title = "{name}"
 """
