@@ -187,6 +187,20 @@ def test_a_user_study_from_an_entry_point_runs_on_dask_workers(tmp_path, monkeyp
     assert threads["status"].eq("ok").all() and len(threads) == 2
     dask = rb.Study(**kw, scheduler="dask", workers=2, chunk_size=1).run()
     assert dask.to_csv(index=False) == threads.to_csv(index=False)
+    # reproduce finds it by name too
+    out = str(tmp_path / "rep")
+    argv = [
+        "reproduce",
+        "--study",
+        "heron_plugin",
+        "--runs",
+        "gsta_perfect",
+        "--no-figures",
+        "--t-final",
+        "1",
+    ]
+    assert main([*argv, "--out", out]) == 0
+    assert _summary(out)["study"] == "heron_plugin"
     # the law is the plug-in's: a critically damped PD (kd = 2 sqrt(kp))
     law = studies.from_spec("law", {"kind": "critically_damped", "kp": 4.0})
     assert isinstance(law, uvms_osc.PD) and float(np.ravel(law.kd)[0]) == 4.0

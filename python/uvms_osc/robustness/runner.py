@@ -847,11 +847,7 @@ def resolve_study(study=None, scenario=None, scenario_kwargs=None, overrides=Non
         study = "eelume"
     if isinstance(study, dict):
         study = StudySpec.from_dict(study)
-    elif isinstance(study, str) and not os.path.exists(study):
-        found = plugins.find_study(study)
-        if found is not None:
-            study = found
-    return load(study, over or None)
+    return load(study, over or None)  # a name may be a plug-in's (entry points)
 
 
 def _family_settings(f) -> dict:

@@ -340,15 +340,26 @@ def load(path_or_name: str | os.PathLike | StudySpec, overrides: Any = None, che
         path = name
     elif name.replace("-", "_") in SHIPPED:
         path = shipped(name)
+    elif (registered := _entry_point_study(name)) is not None:
+        return load(registered, overrides, check)
     else:
         raise ValueError(
-            f"study: {name!r} is neither a file nor a shipped study ({', '.join(sorted(SHIPPED))})"
+            f"study: {name!r} is neither a file nor a shipped study ({', '.join(sorted(SHIPPED))}) "
+            "nor a study registered under the entry-point group uvms_osc.studies"
         )
     with open(path, encoding="utf-8") as fh:
         data = _toml_loads(fh.read(), path)
     for over in _overrides(overrides):
         data = _apply_override(data, over)
     return StudySpec.from_dict(data, os.path.dirname(os.path.abspath(path)), path, check=check)
+
+
+def _entry_point_study(name: str):
+    """A study an installed package registers under the entry-point group ``uvms_osc.studies``
+    (:mod:`uvms_osc.studies.plugins`), or None."""
+    from .plugins import find_study
+
+    return find_study(name)
 
 
 def _validate(data: dict, base_dir: str | None, source: str | None) -> StudySpec:
