@@ -334,3 +334,59 @@ def test_current_family_runs_the_plant_in_its_current():
     want = tracking_rms(res.tasks[0].error, res.tasks[1].error, res.tasks[1].rank)
     for m in rb.METRICS:
         assert row[m] == want[m], m
+
+
+# ------------------------------------------------------------------- any study
+def test_a_studys_own_table1_coefficients_reach_its_perturbed_plant_at_the_corner():
+    """The BlueROV2-Alpha study names bluerov2_alpha.PERTURBED's factors as its Table-1-style
+    coefficients; at scale 1 and u = 1 the plant is that perturbed vehicle (every link that
+    is its own body exactly; the base, into which the URDF's fixed arm mount is merged, within
+    1 % on the diagonal: the factors scale the merged matrix, not each part before merging)."""
+    from uvms_osc.studies import build
+    from uvms_osc.vehicles import bluerov2_alpha
+
+    study = rb.Study(study="bluerov2-alpha", cases=1, scales=(1.0,), t_final=1.0, progress=False)
+    (fam,) = study.families
+    assert isinstance(fam, rb.DofFactors)
+    s = rb.PlantSample(spec=build.model_dict(study.spec.vehicle, "vehicle"))
+    fam.apply(s, _Ones(), 1.0)
+    want = bluerov2_alpha.spec(bluerov2_alpha.PERTURBED)
+    for got, w in zip(s.spec["links"], want["links"]):
+        a, b = np.asarray(got["added_mass"]), np.asarray(w["added_mass"])
+        if got["name"] == "base_link":  # 0.6 % off in q (the merged arm mount's offset)
+            np.testing.assert_allclose(np.diag(a), np.diag(b), rtol=0.01)
+            np.testing.assert_allclose(np.diag(a)[[0, 1, 2, 3, 5]], np.diag(b)[[0, 1, 2, 3, 5]], rtol=1e-12)
+        else:
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=0, err_msg=got["name"])
+        if w.get("damping"):
+            for k in ("linear", "quadratic"):
+                np.testing.assert_allclose(
+                    got["damping"][k], w["damping"][k], rtol=1e-12, err_msg=got["name"]
+                )
+    assert s.factors["added_mass_u"] == 7.5 and s.factors["quadratic_damping_p"] == 7.0
+    # draws are log-uniform within the factors either way, per coefficient
+    for case in range(50):
+        f = rb.sample_plant(study.controller_spec, study.families, 0.5, rb.case_seed(1, case)).factors
+        assert 7.5**-0.5 - 1e-12 <= f["added_mass_u"] <= 7.5**0.5 + 1e-12
+        assert 8.0**-0.5 - 1e-12 <= f["linear_damping_v"] <= 8.0**0.5 + 1e-12
+
+
+def test_columns_by_role_and_families_by_study():
+    blue = rb.Study(study="bluerov2-alpha", cases=1, scales=(0.0,), t_final=1.0, progress=False)
+    # a 3-D end-effector task: a position column, no attitude; the rank task is m_2 = 3
+    assert blue.metrics == ("base_position_rms", "base_attitude_rms", "end_effector_position_rms")
+    assert blue.rank_label == "m_2 = 3" and blue.laws == ("pd", "gsta")
+    df = blue.run()
+    assert list(df.columns[: len(blue.columns)]) == list(blue.columns)
+    assert (df["status"] == "ok").all() and df["t_rank_drop"].isna().all()
+    # the Eelume keeps its columns and Table 1
+    eel = rb.Study(cases=1, scales=(0.0,), t_final=1.0, progress=False)
+    assert eel.columns == rb.COLUMNS and isinstance(eel.families[0], rb.Table1)
+    assert eel.rank_label == "m_2 = 6"
+    # a vehicle whose study names no Table-1 coefficients: generic, and table1 says why not
+    generic = rb.Study(study="bluerov2-alpha", overrides={"robustness": {"table1": None}}, cases=1)
+    assert [f.name for f in generic.families] == ["generic"]
+    with pytest.raises(ValueError, match="names no Table-1-style coefficients"):
+        rb.Study(study="bluerov2-alpha", overrides={"robustness": {"table1": None}}, families=("table1",))
+    with pytest.raises(ValueError, match="laws: unknown law 'lqr'; study 'bluerov2_alpha' has pd, gsta"):
+        rb.Study(study="bluerov2-alpha", laws=("lqr",))

@@ -28,9 +28,11 @@ from .runner import (
     run_name,
 )
 from .sampling import (
+    COEFFICIENT_SETS,
     FAMILIES,
     TABLE1_COEFFICIENTS,
     Current,
+    DofFactors,
     PlantSample,
     Restoring,
     SpecPerturbation,
@@ -39,6 +41,7 @@ from .sampling import (
     family_rng,
     resolve_family,
     sample_plant,
+    table1_family,
 )
 
 __all__ = [
@@ -54,6 +57,9 @@ __all__ = [
     "METRICS",
     "SCENARIOS",
     "FAMILIES",
+    "COEFFICIENT_SETS",
+    "DofFactors",
+    "table1_family",
     "TABLE1_COEFFICIENTS",
     "Table1",
     "Restoring",

@@ -406,10 +406,10 @@ class Study:
             if law not in spec.laws:
                 raise ValueError(f"laws: unknown law {law!r}; study {spec.name!r} has {', '.join(spec.laws)}")
         if self.families is None:
-            self.families = default_families(self.controller_spec)
+            self.families = default_families(self.controller_spec, spec)
         if isinstance(self.families, str):
             self.families = (self.families,)
-        self.families = tuple(resolve_family(f) for f in self.families)
+        self.families = tuple(_study_family(f, spec, self.controller_spec) for f in self.families)
         if isinstance(self.cases, bool) or not isinstance(self.cases, (int, np.integer)) or self.cases < 1:
             raise ValueError(f"cases: expected a positive integer, got {self.cases!r}")
         self.t_final = spec.run.t_final if self.t_final is None else self.t_final
@@ -768,6 +768,10 @@ def _family_from_settings(settings: dict, path: str):
     from .sampling import FAMILIES
 
     name = settings.get("name")
+    if settings.get("type") == "DofFactors":
+        from .sampling import DofFactors
+
+        return DofFactors(tuple((q, tuple(v)) for q, v in settings["factors"]))
     if name not in FAMILIES:
         raise ValueError(
             f"{path}: family {name!r} is not built in; pass it again"
@@ -813,13 +817,38 @@ def table_columns(rows, columns=COLUMNS) -> list:
     return [*columns, *factor_cols]
 
 
-def default_families(controller_spec: dict) -> tuple:
-    """``("table1",)`` for a vehicle the Table 1 family perturbs (the Eelume), else
-    ``("generic",)``."""
+def _is_eelume(controller_spec: dict) -> bool:
     from .. import eelume
 
-    names = tuple(link.get("name") for link in controller_spec.get("links", []))
-    return ("table1",) if names == eelume.LINK_NAMES else ("generic",)
+    return tuple(link.get("name") for link in controller_spec.get("links", [])) == eelume.LINK_NAMES
+
+
+def default_families(controller_spec: dict, spec=None) -> tuple:
+    """The study's ``[robustness] families`` if it sets them; else ``("table1",)`` where
+    the study names Table-1-style coefficients (``[robustness] table1``) or the vehicle is
+    the Eelume, and ``("generic",)`` for any other vehicle."""
+    rb = getattr(spec, "robustness", None) or {}
+    if rb.get("families"):
+        return tuple(rb["families"])
+    return ("table1",) if rb.get("table1") is not None or _is_eelume(controller_spec) else ("generic",)
+
+
+def _study_family(family, spec, controller_spec):
+    """``"table1"`` is the study's own coefficients (``[robustness] table1``); an Eelume
+    without them keeps the seed's Table 1; any other name or object as
+    :func:`~.sampling.resolve_family`."""
+    if family == "table1":
+        from .sampling import table1_family
+
+        setting = (getattr(spec, "robustness", None) or {}).get("table1")
+        if setting is not None:
+            return table1_family(setting)
+        if not _is_eelume(controller_spec):
+            raise ValueError(
+                f"family 'table1': study {spec.name!r} names no Table-1-style coefficients "
+                "([robustness] table1 in its file); use the 'generic' family for this vehicle"
+            )
+    return resolve_family(family)
 
 
 def resolve_study(study=None, scenario=None, scenario_kwargs=None, overrides=None):
@@ -853,7 +882,7 @@ def resolve_study(study=None, scenario=None, scenario_kwargs=None, overrides=Non
 def _family_settings(f) -> dict:
     import dataclasses
 
-    out = {"name": f.name}
+    out = {"name": f.name, "type": type(f).__name__}
     if dataclasses.is_dataclass(f):
         out.update(dataclasses.asdict(f))
     return out

@@ -43,6 +43,9 @@ __all__ = [
     "Restoring",
     "Current",
     "SpecPerturbation",
+    "DofFactors",
+    "COEFFICIENT_SETS",
+    "table1_family",
     "FAMILIES",
     "PlantSample",
     "case_seed",
@@ -226,6 +229,97 @@ class SpecPerturbation:
             if link.get("inertia") is not None:
                 link["inertia"] = (np.asarray(link["inertia"], dtype=float) * f_m).tolist()
             sample.factors[f"{link['name']}_mass_factor"] = f_m
+
+
+#: The degrees of freedom of a body, in the order of a 6-vector ``[u, v, w, p, q, r]``.
+DOFS = ("u", "v", "w", "p", "q", "r")
+#: The quantities a :class:`DofFactors` family can scale, per degree of freedom.
+DOF_QUANTITIES = ("added_mass", "linear_damping", "quadratic_damping")
+
+
+@dataclass(frozen=True)
+class DofFactors:
+    """Table-1-style coefficients of any vehicle: per quantity and degree of freedom, a factor
+    on every link's value, drawn as Table 1's are, ``c = p ** (scale * u)``, ``u ~ U(-1, 1)``
+    per coefficient (nominal 1, ``p`` the perturbed factor: the study's ``[robustness]
+    table1``). At ``scale = 1`` and ``u = 1`` the plant is the nominal model with every factor
+    at ``p``: for the BlueROV2-Alpha, its ``PERTURBED`` parameters.
+
+    ``factors`` maps ``added_mass``, ``linear_damping``, ``quadratic_damping`` to six
+    perturbed factors (``[u, v, w, p, q, r]``) or one for all six. A 6-vector added mass is
+    multiplied entry by entry, a 6x6 one by the congruence ``D M_A D``, ``D =
+    diag(sqrt(c))`` (it stays positive semi-definite); a ``diagonal`` damping's ``linear`` and
+    ``quadratic`` vectors entry by entry. The factors act on the model's links, after a
+    URDF's fixed joints are merged: a merged link's matrix is scaled as a whole, which differs
+    in its couplings (and slightly on its diagonal) from scaling each part before the merge.
+    A ``slender_cylinder`` damping has no per-DOF
+    coefficients: an error naming the link. Factors: ``<quantity>_<dof>`` (e.g.
+    ``added_mass_u``), the sampled coefficients.
+    """
+
+    factors: tuple = ()
+    name: ClassVar[str] = "table1"
+
+    def __post_init__(self):
+        items = dict(self.factors).items() if not isinstance(self.factors, tuple) else self.factors
+        norm = []
+        for q, v in items:
+            if q not in DOF_QUANTITIES:
+                raise ValueError(f"table1.{q}: unknown quantity (known: {', '.join(DOF_QUANTITIES)})")
+            vec = np.broadcast_to(np.asarray(v, dtype=float), (6,))
+            if not np.all(np.isfinite(vec)) or np.any(vec <= 0.0):
+                raise ValueError(f"table1.{q}: expected positive finite factors, got {v!r}")
+            norm.append((q, tuple(float(x) for x in vec)))
+        if not norm:
+            raise ValueError("table1: expected factors for some of " + ", ".join(DOF_QUANTITIES))
+        object.__setattr__(self, "factors", tuple(norm))
+
+    def apply(self, sample: PlantSample, rng: np.random.Generator, scale: float) -> None:
+        c = {}
+        for q, pert in self.factors:
+            u = rng.uniform(-1.0, 1.0, size=6)
+            c[q] = np.array([_factor(p, scale, x) for p, x in zip(pert, u)])
+            sample.factors.update({f"{q}_{d}": float(v) for d, v in zip(DOFS, c[q])})
+        for link in sample.spec["links"]:
+            if "added_mass" in c and link.get("added_mass") is not None:
+                a = np.asarray(link["added_mass"], dtype=float)
+                f = c["added_mass"]
+                link["added_mass"] = (a * f if a.ndim == 1 else a * np.sqrt(np.outer(f, f))).tolist()
+            d = link.get("damping")
+            if d is None or not ({"linear_damping", "quadratic_damping"} & set(c)):
+                continue
+            if d.get("kind") != "diagonal":
+                raise ValueError(
+                    f"family 'table1': link {link['name']!r} has {d.get('kind')!r} damping, which has no "
+                    "per-DOF coefficients"
+                )
+            d = dict(d)
+            for key, q in (("linear", "linear_damping"), ("quadratic", "quadratic_damping")):
+                if q in c:
+                    d[key] = (np.asarray(d[key], dtype=float) * c[q]).tolist()
+            link["damping"] = d
+
+
+#: Table-1-style coefficient sets by the name a study's ``[robustness] table1`` may give.
+COEFFICIENT_SETS = {"eelume": Table1()}
+
+
+def table1_family(setting):
+    """The ``table1`` family of a study's ``[robustness] table1``: a name in
+    :data:`COEFFICIENT_SETS` (``"eelume"``), or a table of per-DOF perturbed factors
+    (:class:`DofFactors`)."""
+    if isinstance(setting, str):
+        try:
+            return COEFFICIENT_SETS[setting]
+        except KeyError:
+            raise ValueError(
+                f"robustness.table1: unknown coefficient set {setting!r} "
+                f"(known: {', '.join(COEFFICIENT_SETS)}); or give per-DOF factors, "
+                "e.g. { added_mass = 3.0, quadratic_damping = [...] }"
+            ) from None
+    if isinstance(setting, dict):
+        return DofFactors(tuple(setting.items()))
+    raise TypeError(f"robustness.table1: expected a coefficient-set name or a table, got {setting!r}")
 
 
 #: The built-in families, by the names the command line takes.

@@ -71,6 +71,7 @@ DEFAULTS: dict[str, Any] = {
     "animation": {"runs": ["pd", "gsta"], "fps": 10, "every_s": 0.5, "box": None, "title": None},
     "summary": {"notes": {}, "actuator_notes": {}},
     "outputs": {"diagnostics_every": 10},
+    "robustness": {"families": None, "table1": None},
 }
 _TASK_KEYS = ("role", "kind", "dim")
 _MODEL_KEYS = ("model", "urdf", "hydrodynamics", "base_link")
@@ -246,6 +247,7 @@ class StudySpec:
     summary: dict
     outputs: dict
     source: str | None = None
+    robustness: dict = dataclasses.field(default_factory=lambda: copy.deepcopy(DEFAULTS["robustness"]))
 
     # --- access ------------------------------------------------------------------------
     @property
@@ -352,6 +354,34 @@ def load(path_or_name: str | os.PathLike | StudySpec, overrides: Any = None, che
     for over in _overrides(overrides):
         data = _apply_override(data, over)
     return StudySpec.from_dict(data, os.path.dirname(os.path.abspath(path)), path, check=check)
+
+
+def _robustness_table(value: Any) -> dict:
+    """``[robustness]``: the campaigns' defaults. ``families``: the plant families of
+    ``uvms-osc robustness --study`` (default ``["table1"]`` when ``table1`` is set, else
+    ``["generic"]``); ``table1``: the study's Table-1-style coefficients, a named set
+    (``"eelume"``) or per-DOF perturbed factors (:class:`uvms_osc.robustness.DofFactors`)."""
+    t = _fill(value, DEFAULTS["robustness"], "robustness")
+    fam = t["families"]
+    if fam is not None:
+        fam = [fam] if isinstance(fam, str) else fam
+        if not isinstance(fam, list) or not all(isinstance(f, str) for f in fam):
+            raise TypeError(f"robustness.families: expected a list of family names, got {fam!r}")
+        from ..robustness.sampling import FAMILIES
+
+        for i, f in enumerate(fam):
+            if f not in FAMILIES:
+                raise ValueError(
+                    f"robustness.families[{i}]: unknown family {f!r} (known: {', '.join(sorted(FAMILIES))})"
+                )
+        t["families"] = fam
+    if t["table1"] is not None:
+        from ..robustness.sampling import table1_family
+
+        table1_family(t["table1"])  # checks it
+        if isinstance(t["table1"], Mapping):
+            t["table1"] = dict(t["table1"])
+    return t
 
 
 def _entry_point_study(name: str):
@@ -540,4 +570,5 @@ def _validate(data: dict, base_dir: str | None, source: str | None) -> StudySpec
         summary=summary,
         outputs=outputs,
         source=source,
+        robustness=_robustness_table(data.get("robustness", {})),
     )
