@@ -390,3 +390,37 @@ def test_columns_by_role_and_families_by_study():
         rb.Study(study="bluerov2-alpha", overrides={"robustness": {"table1": None}}, families=("table1",))
     with pytest.raises(ValueError, match="laws: unknown law 'lqr'; study 'bluerov2_alpha' has pd, gsta"):
         rb.Study(study="bluerov2-alpha", laws=("lqr",))
+
+
+def test_a_law_that_is_not_native_runs_through_the_python_loop(monkeypatch):
+    """A user's law kind without a native spec (a PD subclass): its rows come from
+    uvms_osc.simulate, and, the arithmetic being PD's, they are the native PD rows."""
+    from uvms_osc import PD, studies
+
+    class PythonPD(PD):
+        def command(self, t, error, error_rate, x_ddot_d):
+            return super().command(t, error, error_rate, x_ddot_d)
+
+    studies.register("law", "python_pd", PythonPD, replace=True)
+    pd_set = studies.load("bluerov2-alpha").laws["pd"]
+    python_set = {
+        role: {**law, "kind": "python_pd"} if law["kind"] == "pd" else law for role, law in pd_set.items()
+    }
+    kw = {"study": "bluerov2-alpha", "cases": 2, "scales": (1.0,), "t_final": 1.0, "progress": False}
+    over = {"laws": {"python": python_set}}
+    seen = []
+    real = runner._python_row
+    monkeypatch.setattr(runner, "_python_row", lambda run, *a: seen.append(run["law"]) or real(run, *a))
+    study = rb.Study(**kw, overrides=over, laws=("pd", "python"), keep_runs=[(1.0, 1, "python")])
+    df = study.run()
+    assert (df["status"] == "ok").all()
+    assert seen == ["python", "python"]  # only the non-native law took the Python loop
+    kept = study.runs[(1.0, 1, "python")]
+    row = df[(df["case"] == 1) & (df["law"] == "python")].iloc[0]
+    assert float(np.max(np.abs(kept.tau))) == row["max_abs_tau"] and kept.t.size == row["steps"]
+    assert kept.metadata["plant_model"] != kept.metadata["estimate_model"]
+    for case in (0, 1):
+        a = df[(df["case"] == case) & (df["law"] == "pd")].iloc[0]
+        b = df[(df["case"] == case) & (df["law"] == "python")].iloc[0]
+        for m in (*study.metrics, "max_abs_tau", "steps"):
+            assert b[m] == pytest.approx(a[m], rel=1e-12, abs=0), (case, m)

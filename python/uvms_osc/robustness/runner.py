@@ -56,7 +56,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .sampling import case_seed, resolve_family, sample_plant
+from .sampling import _is_eelume, case_seed, sample_plant, study_family
 from .store import CHUNK_FAILED, CampaignStore, write_table
 
 __all__ = [
@@ -221,6 +221,55 @@ def _row_of(run: dict, out: dict, b: int, info, rank_task) -> dict:
     return row
 
 
+def _keep_metadata(res, run: dict, context: dict) -> None:
+    res.metadata.update(
+        {
+            "scale": run["scale"],
+            "case": run["case"],
+            "seed": run["seed"],
+            "run": run_name(run["scale"], run["case"], run["law"]),
+            "law": run["law"],
+            "study": context["study"],
+            "plant_model": run["plant"],
+            "estimate_model": context["controller_spec"],
+        }
+    )
+
+
+def _python_row(run, plant, controller, sc, options, current, context, info, rank_task, why):
+    """A run whose pieces are not all native, through :func:`uvms_osc.simulate` (the
+    Python loop, the same arithmetic): ``(row, result)``, or ``(error row, None)``."""
+    from ..simulation import simulate
+
+    try:
+        res = simulate(
+            plant,
+            controller,
+            sc.laws(run["law"]),
+            sc.references,
+            sc.xi0,
+            sc.zeta0,
+            options.t_final,
+            options.dt,
+            integrator=options.integrator,
+            tasks=sc.tasks,
+            current=current,
+        )
+        k = int(res.t.size)
+        row = {key: run[key] for key in ("scale", "case", "law", "seed")}
+        row["status"] = res.status
+        errors = [np.asarray(rec.error) for rec in res.tasks]
+        ranks = [np.asarray(rec.rank) for rec in res.tasks]
+        row.update(_metrics(np.asarray(res.t), errors, ranks, np.asarray(res.tau), info, rank_task))
+        row["steps"] = k
+        row.update(run["factors"])
+        if run.get("keep"):
+            _keep_metadata(res, run, context)
+        return row, res
+    except Exception as exc:  # noqa: BLE001 - a row with the error (and why it was not native)
+        return _failed_row(run, f"{_error_status(exc)} (not native: {why})", context["metrics"]), None
+
+
 def run_chunk(context: dict, runs: list, threads: int | None = 1) -> tuple[list, dict]:
     """Run a chunk of runs natively and summarise each (what a scheduler's task does).
 
@@ -240,6 +289,7 @@ def run_chunk(context: dict, runs: list, threads: int | None = 1) -> tuple[list,
     from .._core import Model, Simulator
 
     metrics = context["metrics"]
+    kept: dict = {}
     try:
         estimate = Model.from_dict(context["controller_spec"])
         sc, controller, options, info, rank_task = _setup(context, estimate)
@@ -265,13 +315,21 @@ def run_chunk(context: dict, runs: list, threads: int | None = 1) -> tuple[list,
                 options.integrator,
                 **kw,
             )
+        except TypeError as exc:
+            # a piece without a native spec (a user's law, reference or task): the Python loop
+            row, res = _python_row(
+                run, plant, controller, sc, options, current, context, info, rank_task, exc
+            )
+            rows.append(row)
+            if res is not None and run.get("keep"):
+                kept[(run["scale"], run["case"], run["law"])] = res
+            continue
         except Exception as exc:  # noqa: BLE001 - a plant that cannot even be built is a row
             rows.append(_failed_row(run, f"error: {exc}", metrics))
             continue
         slots.append(len(rows))
         rows.append(None)
         sims.append(sim)
-    kept = {}
     if not sims:
         return rows, kept
     try:
@@ -290,18 +348,7 @@ def run_chunk(context: dict, runs: list, threads: int | None = 1) -> tuple[list,
                 rows[i] = _row_of(run, out, b, info, rank_task)
                 if run.get("keep"):
                     res = sim.result()
-                    res.metadata.update(
-                        {
-                            "scale": run["scale"],
-                            "case": run["case"],
-                            "seed": run["seed"],
-                            "run": run_name(run["scale"], run["case"], run["law"]),
-                            "law": run["law"],
-                            "study": context["study"],
-                            "plant_model": run["plant"],
-                            "estimate_model": context["controller_spec"],
-                        }
-                    )
+                    _keep_metadata(res, run, context)
                     kept[(run["scale"], run["case"], run["law"])] = res
             except Exception as exc:  # noqa: BLE001 - its summary failed: a row with the error
                 rows[i] = _failed_row(run, _error_status(exc), metrics)
@@ -409,7 +456,7 @@ class Study:
             self.families = default_families(self.controller_spec, spec)
         if isinstance(self.families, str):
             self.families = (self.families,)
-        self.families = tuple(_study_family(f, spec, self.controller_spec) for f in self.families)
+        self.families = tuple(study_family(f, spec, self.controller_spec) for f in self.families)
         if isinstance(self.cases, bool) or not isinstance(self.cases, (int, np.integer)) or self.cases < 1:
             raise ValueError(f"cases: expected a positive integer, got {self.cases!r}")
         self.t_final = spec.run.t_final if self.t_final is None else self.t_final
@@ -817,12 +864,6 @@ def table_columns(rows, columns=COLUMNS) -> list:
     return [*columns, *factor_cols]
 
 
-def _is_eelume(controller_spec: dict) -> bool:
-    from .. import eelume
-
-    return tuple(link.get("name") for link in controller_spec.get("links", [])) == eelume.LINK_NAMES
-
-
 def default_families(controller_spec: dict, spec=None) -> tuple:
     """The study's ``[robustness] families`` if it sets them; else ``("table1",)`` where
     the study names Table-1-style coefficients (``[robustness] table1``) or the vehicle is
@@ -831,24 +872,6 @@ def default_families(controller_spec: dict, spec=None) -> tuple:
     if rb.get("families"):
         return tuple(rb["families"])
     return ("table1",) if rb.get("table1") is not None or _is_eelume(controller_spec) else ("generic",)
-
-
-def _study_family(family, spec, controller_spec):
-    """``"table1"`` is the study's own coefficients (``[robustness] table1``); an Eelume
-    without them keeps the seed's Table 1; any other name or object as
-    :func:`~.sampling.resolve_family`."""
-    if family == "table1":
-        from .sampling import table1_family
-
-        setting = (getattr(spec, "robustness", None) or {}).get("table1")
-        if setting is not None:
-            return table1_family(setting)
-        if not _is_eelume(controller_spec):
-            raise ValueError(
-                f"family 'table1': study {spec.name!r} names no Table-1-style coefficients "
-                "([robustness] table1 in its file); use the 'generic' family for this vehicle"
-            )
-    return resolve_family(family)
 
 
 def resolve_study(study=None, scenario=None, scenario_kwargs=None, overrides=None):

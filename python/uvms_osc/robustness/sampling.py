@@ -46,6 +46,7 @@ __all__ = [
     "DofFactors",
     "COEFFICIENT_SETS",
     "table1_family",
+    "study_family",
     "FAMILIES",
     "PlantSample",
     "case_seed",
@@ -320,6 +321,27 @@ def table1_family(setting):
     if isinstance(setting, dict):
         return DofFactors(tuple(setting.items()))
     raise TypeError(f"robustness.table1: expected a coefficient-set name or a table, got {setting!r}")
+
+
+def _is_eelume(spec: dict) -> bool:
+    return tuple(link.get("name") for link in spec.get("links", [])) == eelume.LINK_NAMES
+
+
+def study_family(family, study, nominal_spec: dict):
+    """A family of a study (a :class:`~uvms_osc.studies.StudySpec`): ``"table1"`` is the
+    study's own Table-1-style coefficients (``[robustness] table1``, :func:`table1_family`),
+    the seed's Table 1 on an Eelume without them, and an error on another vehicle; any other
+    name or object as :func:`resolve_family`."""
+    if family == "table1":
+        setting = (getattr(study, "robustness", None) or {}).get("table1")
+        if setting is not None:
+            return table1_family(setting)
+        if not _is_eelume(nominal_spec):
+            raise ValueError(
+                f"family 'table1': study {getattr(study, 'name', '?')!r} names no Table-1-style "
+                "coefficients ([robustness] table1 in its file); use the 'generic' family for this vehicle"
+            )
+    return resolve_family(family)
 
 
 #: The built-in families, by the names the command line takes.

@@ -81,10 +81,11 @@ def plant_model(spec: StudySpec, estimate_dict: dict | None = None, backend: str
         return _model(model_dict(p, "plant"), backend, "plant"), None
     d = estimate_dict if estimate_dict is not None else model_dict(spec.vehicle, "vehicle")
     if p.get("family"):
-        from ..robustness.sampling import sample_plant
+        from ..robustness.sampling import sample_plant, study_family
 
         try:
-            sample = sample_plant(d, p["family"], p["scale"], p["seed"])
+            families = [study_family(f, spec, d) for f in p["family"]]  # table1: the study's own
+            sample = sample_plant(d, families, p["scale"], p["seed"])
         except (ValueError, TypeError) as e:
             raise ValueError(f"plant.family: {e}") from e
         return _model(sample.spec, backend, "plant"), sample.current
