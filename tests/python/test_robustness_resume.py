@@ -343,3 +343,20 @@ def test_a_dask_worker_killed_mid_chunk_loses_and_duplicates_nothing(tmp_path, u
     assert len(keys) == len(set(keys)) == 12
     assert (result["df"]["status"] == "ok").all()
     assert _read(os.path.join(out, "cases.csv")) == _read(os.path.join(whole, "cases.csv"))
+
+
+def test_a_resume_ignores_what_never_changes_a_row(tmp_path, uninterrupted):
+    """The study's figures or description may change between sessions; its tasks may not."""
+    whole, _ = uninterrupted
+    out = str(tmp_path / "p")
+    os.makedirs(out)
+    for name in ("campaign.json", "rows.jsonl"):
+        with open(os.path.join(out, name), "wb") as f:
+            f.write(_read(os.path.join(whole, name)))
+    over = {"description": "another sentence", "figures": {"reach": 3.0}}
+    study = rb.Study(**SMALL, overrides=over)
+    study.run(out=out, resume=True)
+    assert study.n_ran == 0
+    assert _read(os.path.join(out, "cases.csv")) == _read(os.path.join(whole, "cases.csv"))
+    with pytest.raises(ValueError, match="'study.run.rank_threshold' differs"):
+        rb.Study(**SMALL, overrides={"run": {"rank_threshold": 1e-3}}).run(out=out, resume=True)

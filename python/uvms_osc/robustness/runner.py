@@ -1,19 +1,24 @@
 """Robustness campaigns: many perturbed plants, each law, summaries only.
 
 :class:`Study` (and :func:`run`, its one-call form) runs the nominal-model controller of a
-scenario on ``cases`` random plants per ``scale`` (:mod:`.sampling`), with each law, and
+study (:mod:`uvms_osc.studies`: the Eelume's by default, any study file or shipped study)
+on ``cases`` random plants per ``scale`` (:mod:`.sampling`), with each of its law sets, and
 returns a :class:`pandas.DataFrame` with one row per ``(scale, case, law)``.
 
-What a row holds (:data:`COLUMNS`, then the sampled factors of the families):
+What a row holds (:attr:`Study.columns`, then the sampled factors of the families):
 
 - ``scale``, ``case``, ``law``, ``seed`` (the case's seed, :func:`~.sampling.case_seed`:
-  ``sample_plant(spec, families, scale, seed)`` rebuilds its plant), ``status`` (``"ok"``,
-  or where the run stopped: a diverging plant is a row, never an exception);
-- ``base_position_rms``, ``base_attitude_rms``, ``end_effector_position_rms``,
-  ``end_effector_attitude_rms``: the study's errors over the samples where ``m_2 = 6``
-  (:func:`uvms_osc.study.tracking_rms`; m and rad);
-- ``max_abs_tau`` (largest ``|tau_j|`` over the run), ``t_rank_drop`` (the first time
-  ``m_2 < 6``, the study's ``t_m2_below_6``; NaN if never), ``steps`` (steps taken).
+  ``sample_plant(spec, families, scale, seed)`` rebuilds its plant, :meth:`Study.rerun` the
+  row), ``status`` (``"ok"``, or where the run stopped: a diverging plant is a row, never an
+  exception);
+- the metric columns by task role (:func:`metric_columns`), over the samples where the
+  study's rank task has full rank (``rank == dim``): ``<role>_position_rms`` and
+  ``<role>_attitude_rms`` for a pose task (m, rad), ``<role>_position_rms`` for a position
+  task. For the Eelume: ``base_position_rms``, ``base_attitude_rms``,
+  ``end_effector_position_rms``, ``end_effector_attitude_rms`` over ``m_2 = 6``
+  (:data:`METRICS`, the study's ``m2_full`` numbers);
+- ``max_abs_tau`` (largest ``|tau_j|`` over the run), ``t_rank_drop`` (the first time the
+  rank task's rank is below its dimension; NaN if never), ``steps`` (steps taken).
 
 Only these summaries are kept, so memory is flat in the number of cases; ``keep_runs``
 names the runs whose full :class:`~uvms_osc.SimulationResult` is kept (``Study.runs``).
@@ -26,8 +31,11 @@ Schedulers (``scheduler=``):
 - ``"dask"``: a :class:`distributed.LocalCluster` of ``workers`` processes (one thread
   each), or ``"tcp://HOST:PORT"``: the scheduler of a running Dask cluster. Each task is a
   chunk of runs; the results come back through :func:`distributed.as_completed`. Only plain
-  data cross: the nominal and the perturbed schema dicts, the current, the names of the
-  scenario and the laws, numbers. Each worker rebuilds its models from the dicts.
+  data cross: the study as data (``StudySpec.to_dict()``; its files are not read there), the
+  nominal and the perturbed schema dicts, the current, numbers. Each worker loads the
+  entry points of ``uvms_osc.studies`` (a user's kinds) and rebuilds its models and the
+  scenario from the data. A run with a piece that is not native (a user's Python law) goes
+  through :func:`uvms_osc.simulate` instead of the batch runner.
 
 Every run is independent and its numbers do not depend on where it ran, so the same seed
 gives a bitwise-identical table on any scheduler, worker count, thread count or chunk size.
@@ -53,6 +61,7 @@ import os
 import signal
 import threading
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -407,16 +416,17 @@ class Study:
     and ``overrides={"run": {"rank_threshold": eps}}``.
     """
 
-    controller_spec: dict | None = None
+    # None: the study's (filled in by __post_init__, so afterwards each holds its value)
+    controller_spec: Any = None
     scenario: str | None = None
     scenario_kwargs: dict = field(default_factory=dict)
-    laws: tuple | None = None
+    laws: Any = None
     scales: tuple = (0.0, 0.5, 1.0, 1.5, 2.0)
     cases: int = 20
     seed: int = 0
-    t_final: float | None = None
-    dt: float | None = None
-    families: tuple | None = None
+    t_final: Any = None
+    dt: Any = None
+    families: Any = None
     scheduler: str = "threads"
     workers: int | None = None
     chunk_size: int | None = None
@@ -786,10 +796,12 @@ class Study:
     def result_settings(self) -> dict:
         """The settings that decide the rows, as plain data: a resumed campaign must have
         the same (``campaign.json``). The scheduler, workers, chunk size, progress and kept
-        runs are not among them: they never change a row."""
+        runs are not among them: they never change a row, and neither do the study's
+        description, figures, animation, summary and outputs tables, which are left out."""
+        study = {k: v for k, v in self.spec.to_dict().items() if k not in _PRESENTATION}
         return {
             "scenario": self.scenario,
-            "study": self.spec.to_dict(),
+            "study": study,
             "controller_spec": self.controller_spec,
             "laws": list(self.laws),
             "scales": list(self.scales),
@@ -824,14 +836,13 @@ def _family_from_settings(settings: dict, path: str):
             f"{path}: family {name!r} is not built in; pass it again"
             " (Study.from_directory(..., families=...))"
         )
-    proto = FAMILIES[name]
+    proto: Any = FAMILIES[name]
     kw = {}
     for f in dataclasses.fields(proto):
         if f.name in settings:
             v, default = settings[f.name], getattr(proto, f.name)
-            kw[f.name] = (
-                type(default)(**v) if dataclasses.is_dataclass(default) and isinstance(v, dict) else v
-            )
+            cls: Any = type(default)
+            kw[f.name] = cls(**v) if dataclasses.is_dataclass(default) and isinstance(v, dict) else v
     return type(proto)(**kw)
 
 
@@ -840,6 +851,10 @@ def rerun(out: str, scale: float, case: int, law: str, **kwargs):
     ``Study.from_directory(out, **kwargs).rerun(scale, case, law)``, i.e. ``(row,
     result)``."""
     return Study.from_directory(out, progress=False, **kwargs).rerun(scale, case, law)
+
+
+#: The tables of a study that never change a campaign's rows.
+_PRESENTATION = ("description", "figures", "animation", "summary", "outputs")
 
 
 def run_name(scale: float, case: int, law: str) -> str:
@@ -906,7 +921,7 @@ def _family_settings(f) -> dict:
     import dataclasses
 
     out = {"name": f.name, "type": type(f).__name__}
-    if dataclasses.is_dataclass(f):
+    if dataclasses.is_dataclass(f) and not isinstance(f, type):
         out.update(dataclasses.asdict(f))
     return out
 

@@ -127,7 +127,7 @@ class CampaignStore:
         self.out = str(out)
         self.settings = _plain(settings)
         self.done: dict = {}
-        self._file = None
+        self._file: io.TextIOWrapper | None = None
         os.makedirs(self.out, exist_ok=True)
         meta_path, journal = self.path("campaign.json"), self.path("rows.jsonl")
         exists = os.path.exists(meta_path) or os.path.exists(journal)
@@ -209,6 +209,8 @@ class CampaignStore:
         """Journal finished rows: one line each, flushed and fsynced before returning."""
         if not rows:
             return
+        if self._file is None:
+            raise ValueError(f"{self.out}: the campaign's journal is closed")
         self._file.write("".join(_row_json(r) + "\n" for r in rows))
         self._file.flush()
         os.fsync(self._file.fileno())

@@ -70,7 +70,8 @@ def deepest_frame(spec: dict) -> str:
     """The frame farthest down the tree: on the deepest link, a tip frame (one that is not
     a link) before the link itself; among equals, the last in the file."""
     depth = _depths(spec)
-    best, key = None, None
+    best: str = spec["links"][0]["name"]
+    key = None
     order = [link["name"] for link in spec["links"]] + [f["name"] for f in spec.get("frames", []) or []]
     for i, name in enumerate(order):
         link = _frame_link(spec, name)
