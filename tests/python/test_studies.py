@@ -115,7 +115,12 @@ def test_shipped_studies_build_the_vehicles_modules_models():
 
     spec = studies.load("bluerov2-alpha")
     path = open_path(spec.plant["hydrodynamics"])
-    assert_same_numbers(_toml_loads(open(path).read(), path), _toml_loads(b.sidecar_toml(b.PERTURBED), "gen"))
+    shipped, generated = open(path).read(), b.sidecar_toml(b.PERTURBED)
+    # the comments (the header names PERTURBED) and keys line for line, the numbers to 4 ulp
+    assert [ln.split("=")[0] for ln in shipped.splitlines()] == [
+        ln.split("=")[0] for ln in generated.splitlines()
+    ]
+    assert_same_numbers(_toml_loads(shipped, path), _toml_loads(generated, "gen"))
     est, plant, current = studies.engine._models(spec, "rust")
     assert current is None
     assert_same_numbers(est.to_dict(), b.model(b.NOMINAL).to_dict())

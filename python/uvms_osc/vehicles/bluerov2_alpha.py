@@ -247,10 +247,24 @@ def sidecar_toml(params: Parameters = NOMINAL) -> str:
     from ..urdf import _toml_value
 
     side = sidecar(params)
+    if params == NOMINAL:
+        header = [
+            "# Written by uvms_osc.vehicles.bluerov2_alpha.sidecar_toml(NOMINAL); every number's",
+            "# source is in that module's docstring. Per link: at its origin, in its axes.",
+        ]
+    elif params == PERTURBED:
+        header = [
+            "# Written by uvms_osc.vehicles.bluerov2_alpha.sidecar_toml(PERTURBED): the plant of the study",
+            "# (uvms_osc/studies/data/bluerov2_alpha.toml). Per link: at its origin, in its axes.",
+        ]
+    else:
+        header = [
+            "# Written by uvms_osc.vehicles.bluerov2_alpha.sidecar_toml(params) for parameters of the",
+            "# caller's. Per link: at its origin, in its axes.",
+        ]
     lines = [
         "# Hydrodynamics of the BlueROV2 Heavy + Reach Alpha 5-class arm (docs/urdf.md format).",
-        "# Written by uvms_osc.vehicles.bluerov2_alpha.sidecar_toml(NOMINAL); every number's",
-        "# source is in that module's docstring. Per link: at its origin, in its axes.",
+        *header,
         f"fluid_density = {_toml_value(side['fluid_density'])}",
         f"gravity = {_toml_value(side['gravity'])}",
         "",
