@@ -10,6 +10,12 @@
 - ``uvms-osc robustness --cases N --scales S... --out DIR [--resume] [...]``: a robustness
   campaign (:mod:`uvms_osc.robustness`), journaling its rows as they finish and writing
   ``cases.csv``, ``summary.json`` and ``robustness.png``; ``--resume`` continues it.
+  saved run (``RUN`` is the prefix of ``RUN.npz``/``RUN.json``, e.g. ``DIR/runs/gsta``).
+- ``uvms-osc robustness --cases N --scales S... --out DIR [...]``: a robustness campaign
+  (:mod:`uvms_osc.robustness`), writing ``cases.csv``, ``summary.json`` and
+  ``robustness.png``.
+- ``uvms-osc inspect FILE [--hydrodynamics F] [--json] [--xacro-arg K=V] [--package P=DIR]``:
+  what a URDF or xacro description becomes (:mod:`uvms_osc.inspection`).
 """
 
 from __future__ import annotations
@@ -203,6 +209,7 @@ def _parser() -> argparse.ArgumentParser:
     n.add_argument("--integrator", choices=("euler", "rk4", "euler_exp"), default="euler")
     n.add_argument("--name", default=None, help="the study's name (default: the URDF robot's)")
     n.add_argument("--out", required=True, help="the study file to write (study.toml)")
+    _add_inspect(sub)
     return p
 
 
@@ -320,8 +327,22 @@ def _new_study(args) -> int:
     return 0
 
 
+def _add_inspect(sub) -> None:
+    from .inspection import add_parser
+
+    add_parser(sub)
+
+
+def _inspect(args) -> int:
+    from .inspection import run
+
+    return run(args)
+
+
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
+    if args.command == "inspect":
+        return _inspect(args)
     if args.command == "animate":
         try:
             return _animate(args)
