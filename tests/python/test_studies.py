@@ -247,7 +247,15 @@ def test_a_registered_variant_runs_for_every_law_with_actuators():
     try:
         spec = studies.load("eelume", {"run": {"t_final": 1.0}})
         s = studies.run(spec, runs=["gsta"], actuators=True, verbose=False)
-        assert list(s["runs"]) == ["gsta", "gsta_actuated", "gsta_actuated_stiff"]
+        # the actuated variants of uvms_osc.actuated_variants are registered too
+        assert list(s["runs"]) == [
+            "gsta",
+            "gsta_actuated",
+            "gsta_actuated_prioritized",
+            "gsta_actuated_lag_aware",
+            "gsta_actuated_prioritized_lag_aware",
+            "gsta_actuated_stiff",
+        ]
         a, b = s["runs"]["gsta_actuated"]["actuators"], s["runs"]["gsta_actuated_stiff"]["actuators"]
         assert b["residual_rms"] > a["residual_rms"]  # a heavier penalty on u leaves more of tau out
         with pytest.raises(ValueError, match="already registered"):
