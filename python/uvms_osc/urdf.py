@@ -339,7 +339,10 @@ def _keys(d: Any, allowed: set, where: str) -> None:
 
 
 def _added_mass_value(value: Any, where: str) -> np.ndarray:
-    a = np.array(value, dtype=float) if not isinstance(value, (str, bytes)) else None
+    try:
+        a = np.array(value, dtype=float) if not isinstance(value, (str, bytes)) else None
+    except (TypeError, ValueError):  # ragged or not numbers: _np names the path
+        a = None
     if a is not None and a.shape == (6,):
         return np.diag(_np(value, (6,), where))
     return _np(value, (6, 6), where)
@@ -348,6 +351,8 @@ def _added_mass_value(value: Any, where: str) -> np.ndarray:
 def _load_sidecar(hydrodynamics: Any) -> tuple[dict, str]:
     if isinstance(hydrodynamics, Mapping):
         return dict(hydrodynamics), "hydrodynamics"
+    if not isinstance(hydrodynamics, (str, bytes, os.PathLike)):
+        raise TypeError(f"hydrodynamics: expected a path, a dict or None, got {type(hydrodynamics).__name__}")
     path = os.fspath(hydrodynamics)
     if sys.version_info >= (3, 11):
         import tomllib

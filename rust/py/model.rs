@@ -79,8 +79,16 @@ impl PyModel {
     /// Build from a TOML file with the structure of the schema dict.
     #[staticmethod]
     fn from_toml(path: std::path::PathBuf) -> PyResult<Self> {
-        let text = std::fs::read_to_string(&path)
+        let bytes = std::fs::read(&path)
             .map_err(|e| pyo3::exceptions::PyOSError::new_err(format!("{}: {e}", path.display())))?;
+        // A file that opens but is not UTF-8 is a bad document, not an I/O failure.
+        let text = String::from_utf8(bytes).map_err(|e| {
+            super::ModelError::new_err(format!(
+                "toml: {}: not valid UTF-8 (at byte {})",
+                path.display(),
+                e.utf8_error().valid_up_to()
+            ))
+        })?;
         let spec = ModelSpec::from_toml_str(&text).map_err(to_pyerr)?;
         Ok(PyModel::from_model(Model::new(spec).map_err(to_pyerr)?))
     }

@@ -82,6 +82,10 @@ BAD_SPECS = [
     ("gravity-short", _set(["gravity"], [0.0, 0.0]), E, "gravity", None),
     ("gravity-nan", _set(["gravity"], [0.0, 0.0, math.nan]), E, "gravity", None),
     ("gravity-string", _set(["gravity"], "down"), E, "gravity", None),
+    # found by the fuzzer (tests/python/fuzz): the reference converted numeric strings and
+    # booleans inside arrays with numpy, the core rejected them
+    ("gravity-string-entry", _set(["gravity"], [0.0, "0.0", 9.81]), E, "gravity", "number"),
+    ("com-bool-entry", _set(["links", 1, "com"], [0.0, True, 0.0]), E, "links[1].com", "number"),
     ("fluid-density-negative", _set(["fluid_density"], -1.0), E, "fluid_density", None),
     ("fluid-density-nan", _set(["fluid_density"], float("nan")), E, "fluid_density", None),
     ("fluid-density-string", _set(["fluid_density"], "water"), E, "fluid_density", None),

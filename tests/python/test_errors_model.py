@@ -84,6 +84,49 @@ def test_from_toml_errors(tmp_path):
     expect(TypeError, uvms_osc.Model.from_toml, 3)
 
 
+@pytest.mark.parametrize(
+    "text",
+    [b"gravity = [0, 0\nlinks = 3\n", b"links = [1, 2,\n", b"x = \xff\n", b"gravity = [\xc3]\n"],
+    ids=["unclosed", "unclosed-list", "not-utf8", "cut-utf8"],
+)
+def test_from_toml_unreadable_document_is_a_model_error(tmp_path, backend, text):
+    """Found by the fuzzer (tests/python/fuzz): the reference let tomllib's TOMLDecodeError
+    and UnicodeDecodeError through, the core raised OSError for a file that is not UTF-8.
+    A file that opens but does not parse is a bad model document: ModelError naming "toml"."""
+    bad = tmp_path / "bad.toml"
+    bad.write_bytes(text)
+    e = expect(model_error(backend), backend.from_toml, bad)
+    assert str(e).startswith("toml"), str(e)
+
+
+@pytest.mark.parametrize(
+    "path",
+    [
+        ["gravity"],
+        ["fluid_density"],
+        ["links", 1, "volume"],
+        ["links", 1, "cob"],
+        ["links", 2, "joint", "xyz"],
+        ["links", 3, "joint", "rpy"],
+        ["links", 1, "damping", "segments"],
+        ["frames", 0, "xyz"],
+        ["thrusters", 1, "xyz"],
+    ],
+    ids=lambda p: ".".join(map(str, p)),
+)
+def test_none_is_a_missing_optional_field(backend, path):
+    """Found by the fuzzer (tests/python/fuzz): the core read ``"gravity": None`` as missing
+    (its default), as TOML has no null, while the reference raised. Both now agree: None in
+    an optional field is its default."""
+    missing, none = valid_spec(), valid_spec()
+    obj_m, obj_n = missing, none
+    for key in path[:-1]:
+        obj_m, obj_n = obj_m[key], obj_n[key]
+    del obj_m[path[-1]]
+    obj_n[path[-1]] = None
+    assert backend.from_dict(none).to_dict() == backend.from_dict(missing).to_dict()
+
+
 # ======================================================================================
 # The reference fills in the optional fields
 # ======================================================================================

@@ -298,6 +298,10 @@ def test_xacro_file_is_refused_by_name(tmp_path):
             r"thrusters\[0\]\.link: no link 'ghost'",
         ),
         ({"wind": 3}, r"hydrodynamics\.wind: unknown field"),
+        # found by the fuzzer (tests/python/fuzz): a ragged added mass reached numpy's own
+        # ValueError, which named no path
+        ({"links": {"arm": {"added_mass": [[1.0] * 6, [1.0]]}}}, r"links\.arm\.added_mass"),
+        ({"links": {"arm": {"added_mass": [1.0, [2.0, 3.0]]}}}, r"links\.arm\.added_mass"),
     ],
 )
 def test_bad_sidecar(side, match):
@@ -331,3 +335,11 @@ def test_base_link(tmp_path):
     xi = np.array([0, 0, 0, 1.0, 0, 0, 0, 0.4])
     assert a.mass_matrix(xi)[6, 6] == pytest.approx(b.mass_matrix(xi)[6, 6], abs=1e-14)
     assert np.linalg.eigvalsh(a.mass_matrix(xi)[:6, :6])[0] > 0
+
+
+@pytest.mark.parametrize("side", [3.0, 7, [1, 2], True], ids=["float", "int", "list", "bool"])
+def test_sidecar_of_the_wrong_type_names_the_argument(side):
+    """Found by the fuzzer (tests/python/fuzz): a sidecar that is neither a path, a dict nor
+    None reached os.fspath, whose TypeError did not name the argument."""
+    with pytest.raises(TypeError, match=r"^hydrodynamics: expected a path, a dict or None"):
+        urdf.parse_urdf(ARM, side)

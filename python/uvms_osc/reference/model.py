@@ -181,7 +181,26 @@ def _number(value: Any, path: str) -> float:
     return x
 
 
+def _first_non_number(value: Any, path: str) -> tuple[str, Any] | None:
+    """The first entry of a nested list that is not a number (a string or a bool that
+    ``np.array(..., dtype=float)`` would convert), as ``(its path, itself)``."""
+    if isinstance(value, np.ndarray):
+        return None if value.dtype.kind in "iuf" else (path, value)
+    if isinstance(value, (list, tuple)):
+        for i, v in enumerate(value):
+            bad = _first_non_number(v, f"{path}[{i}]")
+            if bad is not None:
+                return bad
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        return path, value
+    return None
+
+
 def _array(value: Any, shape: tuple, path: str) -> np.ndarray:
+    bad = _first_non_number(value, path) if isinstance(value, (list, tuple, np.ndarray)) else None
+    if bad is not None:
+        raise ModelError(f"{bad[0]}: expected a number, got {bad[1]!r}")
     try:
         a = np.array(value, dtype=float)
     except (TypeError, ValueError):
@@ -191,6 +210,12 @@ def _array(value: Any, shape: tuple, path: str) -> np.ndarray:
     if not np.all(np.isfinite(a)):
         raise ModelError(f"{path}: not finite")
     return a
+
+
+def _get(d: Mapping, key: str, default: Any) -> Any:
+    """``d[key]``, or ``default`` when it is missing or None (as the core and TOML read it)."""
+    value = d.get(key)
+    return default if value is None else value
 
 
 def _optional_number(d: Mapping, key: str, path: str) -> float | None:
@@ -260,7 +285,7 @@ def _damping(value: Any, path: str) -> dict | None:
             elif x < 0.0:
                 raise ModelError(f"{path}.{key}: must be nonnegative, got {x}")
             out[key] = x
-        segments = value.get("segments", 10)
+        segments = _get(value, "segments", 10)
         if isinstance(segments, bool) or not isinstance(segments, (int, np.integer)) or segments < 1:
             raise ModelError(f"{path}.segments: expected a positive integer, got {segments!r}")
         out["segments"] = int(segments)
@@ -317,8 +342,8 @@ def _parse_links(links: Any) -> list[_Link]:
                 raise ModelError(f"{jpath}: missing (every link but the base has a joint)")
             _check_keys(joint, _JOINT_KEYS, jpath)
             axis = _unit(_require(joint, "axis", jpath), f"{jpath}.axis")
-            xyz = _array(joint.get("xyz", [0.0, 0.0, 0.0]), (3,), f"{jpath}.xyz")
-            rpy = _array(joint.get("rpy", [0.0, 0.0, 0.0]), (3,), f"{jpath}.rpy")
+            xyz = _array(_get(joint, "xyz", [0.0, 0.0, 0.0]), (3,), f"{jpath}.xyz")
+            rpy = _array(_get(joint, "rpy", [0.0, 0.0, 0.0]), (3,), f"{jpath}.rpy")
             effort = _optional_number(joint, "effort", jpath)
             if effort is not None and not effort > 0.0:
                 raise ModelError(f"{jpath}.effort: must be positive, got {effort}")
@@ -328,10 +353,10 @@ def _parse_links(links: Any) -> list[_Link]:
             raise ModelError(f"{path}.mass: must be positive, got {mass}")
         com = _array(_require(d, "com", path), (3,), f"{path}.com")
         inertia = _rotational_inertia(_require(d, "inertia", path), f"{path}.inertia")
-        volume = _number(d.get("volume", 0.0), f"{path}.volume")
+        volume = _number(_get(d, "volume", 0.0), f"{path}.volume")
         if volume < 0.0:
             raise ModelError(f"{path}.volume: must be nonnegative, got {volume}")
-        cob = _array(d.get("cob", [0.0, 0.0, 0.0]), (3,), f"{path}.cob")
+        cob = _array(_get(d, "cob", [0.0, 0.0, 0.0]), (3,), f"{path}.cob")
         M_A = _added_mass(d.get("added_mass"), f"{path}.added_mass")
         damping = _damping(d.get("damping"), f"{path}.damping")
 
@@ -374,8 +399,8 @@ class Model:
         _check_keys(spec, _TOP_KEYS, "model")
         if "links" not in spec:
             raise ModelError("links: missing")
-        self._gravity = _array(spec.get("gravity", [0.0, 0.0, 9.81]), (3,), "gravity")
-        self._rho = _number(spec.get("fluid_density", 1000.0), "fluid_density")
+        self._gravity = _array(_get(spec, "gravity", [0.0, 0.0, 9.81]), (3,), "gravity")
+        self._rho = _number(_get(spec, "fluid_density", 1000.0), "fluid_density")
         if self._rho < 0.0:
             raise ModelError(f"fluid_density: must be nonnegative, got {self._rho}")
 
@@ -411,8 +436,8 @@ class Model:
             link = _require(f, "link", path)
             if not isinstance(link, str) or link not in link_index:
                 raise ModelError(f"{path}.link: unknown link {link!r}")
-            xyz = _array(f.get("xyz", [0.0, 0.0, 0.0]), (3,), f"{path}.xyz")
-            rpy = _array(f.get("rpy", [0.0, 0.0, 0.0]), (3,), f"{path}.rpy")
+            xyz = _array(_get(f, "xyz", [0.0, 0.0, 0.0]), (3,), f"{path}.xyz")
+            rpy = _array(_get(f, "rpy", [0.0, 0.0, 0.0]), (3,), f"{path}.rpy")
             self._frames.append(_Frame(name, link_index[link], xyz, rpy, rpy_matrix(rpy)))
             names.add(name)
 
@@ -429,7 +454,7 @@ class Model:
                 raise ModelError(f"{path}.link: unknown link {link!r}")
             if "name" in t:
                 _name(t["name"], f"{path}.name")
-            xyz = _array(t.get("xyz", [0.0, 0.0, 0.0]), (3,), f"{path}.xyz")
+            xyz = _array(_get(t, "xyz", [0.0, 0.0, 0.0]), (3,), f"{path}.xyz")
             direction = _unit(_require(t, "direction", path), f"{path}.direction")
             f_min = _optional_number(t, "f_min", path)
             f_max = _optional_number(t, "f_max", path)
@@ -463,7 +488,14 @@ class Model:
         else:  # pragma: no cover - Python 3.10
             import tomli as tomllib
         with open(path, "rb") as fh:
-            return cls(tomllib.load(fh))
+            data = fh.read()
+        try:
+            doc = tomllib.loads(data.decode("utf-8"))
+        except UnicodeDecodeError as e:
+            raise ModelError(f"toml: {os.fspath(path)}: not valid UTF-8 (at byte {e.start})") from None
+        except tomllib.TOMLDecodeError as e:
+            raise ModelError(f"toml: {e}") from None
+        return cls(doc)
 
     @classmethod
     def from_urdf(
