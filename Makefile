@@ -12,7 +12,7 @@ OUT    ?= out/study
 SOURCES := $(shell find rust python -type f -not -path '*/__pycache__/*' -not -name '*.so') \
            Cargo.toml Cargo.lock pyproject.toml README.md
 
-.PHONY: venv install test test-rust test-python study bench lint develop clean
+.PHONY: venv install test test-rust test-python fuzz study bench lint develop clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -43,6 +43,16 @@ test-python: $(VENV)/.installed-test
 	$(BIN)/python -m pytest -q
 
 test: test-rust test-python
+
+# The fuzz targets at their full profile (tests/python/fuzz/conftest.py): 20,000 examples
+# each, random, one pytest process per file so that every file reports. `make test` runs the
+# same targets at a fixed-seed profile of 300 examples.
+FUZZ_FILES := $(wildcard tests/python/fuzz/test_fuzz_*.py)
+fuzz: $(VENV)/.installed-test
+	@status=0; for f in $(FUZZ_FILES); do \
+	  UVMS_OSC_FUZZ_PROFILE=fuzz $(BIN)/python -m pytest -q -p no:cacheprovider \
+	    --hypothesis-show-statistics $$f || status=1; \
+	done; exit $$status
 
 study: $(VENV)/.installed-core
 	$(BIN)/uvms-osc reproduce --out $(OUT)

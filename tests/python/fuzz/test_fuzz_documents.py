@@ -1,0 +1,50 @@
+"""Fuzz targets: model documents (dicts, TOML files, URDF with sidecars or UUV blocks).
+
+Each example starts from a valid document and edits it (``strategies.py``). Both backends
+build it in the worker process; each must either build a model that answers and round-trips
+through its dict form, or raise ``ModelError`` whose message starts with where the problem
+is. The two backends must agree on whether the document is valid.
+"""
+
+from __future__ import annotations
+
+from fuzz_oracle import assert_clean, names_doc_path, names_location
+from hypothesis import given, note
+from strategies import mutated_doc, mutated_toml, mutated_urdf
+
+MODEL_ERROR = ("ModelError",)
+
+
+def _both(outcome, where, allowed=MODEL_ERROR):
+    assert outcome.kind == "ok", f"{outcome.kind.upper()}: {outcome.message}\n{outcome.detail}"
+    core, reference = outcome.value
+    a = assert_clean(core, allowed, where, "Rust core")
+    b = assert_clean(reference, allowed, where, "NumPy reference")
+    assert a == b, (
+        f"the backends disagree: core {core[0]} {core[1:]}, reference {reference[0]} {reference[1:]}"
+    )
+
+
+@given(doc=mutated_doc())
+def test_fuzz_model_dict(worker, doc):
+    _both(worker.call("model_dict", doc), names_doc_path)
+
+
+def _toml_where(message: str) -> bool:
+    return names_doc_path(message) or names_location(message) and "toml" in message.lower()
+
+
+@given(data=mutated_toml())
+def test_fuzz_model_toml(worker, data):
+    note(data.decode("utf-8", "replace"))
+    _both(worker.call("model_toml", data), _toml_where)
+
+
+@given(case=mutated_urdf())
+def test_fuzz_model_urdf(worker, case):
+    text, sidecar, form = case
+    note(text.decode("utf-8", "replace"))
+    allowed = ("ModelError", "TypeError")
+    if isinstance(sidecar, str) and form == "dict":  # the edit made the sidecar a path
+        allowed += ("FileNotFoundError", "IsADirectoryError")
+    _both(worker.call("model_urdf", text, sidecar, form), names_location, allowed)
