@@ -36,8 +36,10 @@ $(VENV)/.installed-lint: $(SOURCES) | $(BIN)/python
 
 install: $(VENV)/.installed-test
 
+# The debug_assert! size checks fire only in the debug profile, so their test runs there too.
 test-rust:
 	cargo test --release
+	cargo test --test debug_asserts
 
 test-python: $(VENV)/.installed-test
 	$(BIN)/python -m pytest -q

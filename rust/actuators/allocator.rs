@@ -99,6 +99,11 @@ impl Allocator {
     /// Allocates `tau` (nv) at the configuration whose kinematics `data` holds
     /// (`forward_kinematics` must have run on `model`, `data`).
     pub fn allocate(&self, model: &Model, data: &Data, ad: &mut AllocatorData, tau: &[f64]) {
+        debug_assert_eq!(tau.len(), model.nv, "allocate: tau must have nv entries");
+        debug_assert!(
+            ad.A.shape() == (model.nv, self.n_actuators()),
+            "allocate: ad not made by this allocator for this model"
+        );
         let (nv, na) = (model.nv, self.n_actuators());
         actuation_matrix(model, data, &mut ad.A);
         ad.stacked.fill(0.0);

@@ -40,6 +40,7 @@ impl ActuatorLag {
 
     /// One step toward `command`.
     pub fn update(&mut self, command: &[f64]) {
+        debug_assert_eq!(command.len(), self.u.len(), "ActuatorLag::update: one command per actuator");
         for j in 0..self.u.len() {
             let u = if self.gain[j] == 1.0 {
                 command[j]

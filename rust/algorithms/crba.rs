@@ -12,6 +12,10 @@ use crate::model::Model;
 use crate::spatial::{inertia_times_subspace, subspace_dot};
 
 pub fn crba(model: &Model, data: &mut Data) {
+    debug_assert!(
+        data.X_P.len() == model.n_links() && data.M.nrows() == model.nv,
+        "crba: data not made from this model"
+    );
     let nb = model.n_links();
     let nv = model.nv;
     for i in 0..nb {

@@ -11,6 +11,10 @@ use nalgebra::{DMatrix, DVector};
 
 /// Lower Cholesky factor of `data.M` into `data.L`. Fails if `M` is not positive definite.
 pub fn factor_mass_matrix(data: &mut Data) -> Result<()> {
+    debug_assert!(
+        data.M.is_square() && data.L.shape() == data.M.shape(),
+        "factor_mass_matrix: M, L must be n x n"
+    );
     cholesky_in_place(&data.M, &mut data.L)
 }
 
@@ -231,6 +235,10 @@ pub fn forward_dynamics_in(
     flow: Option<&Flow>,
     out: &mut [f64],
 ) -> Result<()> {
+    debug_assert!(
+        xi.len() == model.nq && zeta.len() == model.nv && tau.len() == model.nv && out.len() == model.nv,
+        "forward_dynamics: xi must have nq entries, zeta, tau and out nv"
+    );
     forward_kinematics(model, data, xi);
     crba(model, data);
     factor_mass_matrix(data)?;
@@ -253,12 +261,20 @@ pub fn inverse_dynamics(
     zeta_dot: &[f64],
     out: &mut [f64],
 ) {
+    debug_assert!(
+        zeta.len() == model.nv && zeta_dot.len() == model.nv && out.len() == model.nv,
+        "inverse_dynamics: zeta, zeta_dot, out must have nv entries"
+    );
     forward_kinematics(model, data, xi);
     rnea(model, data, zeta, Some(zeta_dot), Terms::ALL, out);
 }
 
 /// `xi_dot = J_xi(q) zeta` (eqs. 1a, 2): `[R_IB v; T_q(q) w; theta_dot]`.
 pub fn configuration_rate(model: &Model, xi: &[f64], zeta: &[f64], out: &mut [f64]) {
+    debug_assert!(
+        xi.len() == model.nq && zeta.len() == model.nv && out.len() == model.nq,
+        "configuration_rate: xi, out must have nq entries, zeta nv"
+    );
     let q = &unit_quat(&xi[3..7]);
     let R = quat_to_rot(q);
     let v = R * nalgebra::Vector3::new(zeta[0], zeta[1], zeta[2]);
@@ -275,6 +291,10 @@ pub fn configuration_rate(model: &Model, xi: &[f64], zeta: &[f64], out: &mut [f6
 
 /// `1/2 zeta^T M zeta`, summed link by link as `1/2 V_i^T M_i V_i`.
 pub fn kinetic_energy(model: &Model, data: &mut Data, xi: &[f64], zeta: &[f64]) -> f64 {
+    debug_assert!(
+        xi.len() == model.nq && zeta.len() == model.nv,
+        "kinetic_energy: xi must have nq entries, zeta nv"
+    );
     forward_kinematics(model, data, xi);
     crate::algorithms::forward_velocity(model, data, zeta);
     (0..model.n_links()).map(|i| 0.5 * data.V[i].dot(&(model.links[i].inertia * data.V[i]))).sum()

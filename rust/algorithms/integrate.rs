@@ -64,6 +64,10 @@ pub fn step_in(
     method: Integrator,
     flow: Option<&Flow>,
 ) -> Result<()> {
+    debug_assert!(
+        xi.len() == model.nq && zeta.len() == model.nv && tau.len() == model.nv,
+        "step: xi must have nq entries, zeta and tau nv"
+    );
     let (nq, nv) = (model.nq, model.nv);
     // Integrate from the normalised quaternion, the one every method evaluates at.
     normalize_quat(xi);

@@ -9,6 +9,10 @@ use nalgebra::DMatrix;
 /// Pose of frame `f` in the inertial frame.
 #[inline]
 pub fn frame_pose(model: &Model, data: &Data, f: usize) -> Xform {
+    debug_assert!(
+        f < model.frames.len() && data.X_I.len() == model.n_links(),
+        "frame_pose: frame index out of range or foreign data"
+    );
     let fr = &model.frames[f];
     data.X_I[fr.link].compose(&fr.X_LF)
 }
@@ -16,6 +20,10 @@ pub fn frame_pose(model: &Model, data: &Data, f: usize) -> Xform {
 /// Writes the 6 x nv Jacobian of frame `f` into `J` (rows `[p_dot^I; w^I]`).
 /// Columns of joints off the frame's path are set to zero.
 pub fn frame_jacobian(model: &Model, data: &Data, f: usize, J: &mut DMatrix<f64>) {
+    debug_assert!(
+        f < model.frames.len() && J.shape() == (6, model.nv),
+        "frame_jacobian: frame index out of range or J not 6 x nv"
+    );
     J.fill(0.0);
     let p_f = frame_pose(model, data, f).p;
     let base = &data.X_I[0];
@@ -55,6 +63,10 @@ pub fn frame_jacobian(model: &Model, data: &Data, f: usize, J: &mut DMatrix<f64>
 /// `J_dot zeta` of frame `f`: its classical `[p_ddot^I; w_dot^I]` when `zeta_dot = 0`.
 /// Needs `forward_velocity` too. Uses `data.a` as scratch.
 pub fn frame_bias_acceleration(model: &Model, data: &mut Data, f: usize) -> V6 {
+    debug_assert!(
+        f < model.frames.len() && data.V.len() == model.n_links(),
+        "frame_bias_acceleration: frame index out of range or foreign data"
+    );
     let fr = &model.frames[f];
     // Bias spatial accelerations along the path, base to link (sec. 5.3 with zeta_dot = 0).
     data.a[0] = V6::zeros();
@@ -79,6 +91,10 @@ pub fn frame_bias_acceleration(model: &Model, data: &mut Data, f: usize) -> V6 {
 
 /// `B(xi)`, nv x n_thrusters: column j is `J_L^T [d_j; p_j x d_j]`.
 pub fn thruster_matrix(model: &Model, data: &Data, B: &mut DMatrix<f64>) {
+    debug_assert!(
+        B.shape() == (model.nv, model.thrusters.len()) && data.X_I.len() == model.n_links(),
+        "thruster_matrix: B must be nv x n_thrusters"
+    );
     B.fill(0.0);
     thruster_columns(model, data, B);
 }
@@ -87,6 +103,10 @@ pub fn thruster_matrix(model: &Model, data: &Data, B: &mut DMatrix<f64>) {
 /// `u[..n_thrusters]` and the joint motor torques `u[n_thrusters..]` (eelume.md,
 /// "Thrusters"; `S = [0 I_n]` selects the joint coordinates).
 pub fn actuation_matrix(model: &Model, data: &Data, A: &mut DMatrix<f64>) {
+    debug_assert!(
+        A.shape() == (model.nv, model.thrusters.len() + model.n_joints) && data.X_I.len() == model.n_links(),
+        "actuation_matrix: A must be nv x n_actuators"
+    );
     A.fill(0.0);
     thruster_columns(model, data, A);
     let nt = model.thrusters.len();

@@ -5,6 +5,11 @@ use crate::spatial::{aligned_rotation, axis_angle, plane, quat_to_rot, unit_quat
 
 /// Fills `X_P` and `X_I`. Cost: one Rodrigues rotation and one compose per joint.
 pub fn forward_kinematics(model: &Model, data: &mut Data, xi: &[f64]) {
+    debug_assert_eq!(xi.len(), model.nq, "forward_kinematics: xi must have nq entries");
+    debug_assert!(
+        data.X_P.len() == model.n_links() && data.M.nrows() == model.nv,
+        "forward_kinematics: data not made from this model"
+    );
     // The quaternion is normalised on entry, so R is a rotation even off the unit sphere
     // (e.g. inside an RK4 stage).
     let base = Xform::new(quat_to_rot(&unit_quat(&xi[3..7])), V3::new(xi[0], xi[1], xi[2]));
@@ -50,6 +55,11 @@ fn aligned_link<const K: usize>(Xp: &Xform, p: &V3, sign: f64, theta: f64) -> (X
 
 /// Fills `V` (needs `X_P`): `V_i = X_i V_parent + S_i theta_dot_i`, `S_i = [0; axis]`.
 pub fn forward_velocity(model: &Model, data: &mut Data, zeta: &[f64]) {
+    debug_assert_eq!(zeta.len(), model.nv, "forward_velocity: zeta must have nv entries");
+    debug_assert!(
+        data.X_P.len() == model.n_links() && data.M.nrows() == model.nv,
+        "forward_velocity: data not made from this model"
+    );
     data.V[0] = V6::from_column_slice(&zeta[0..6]);
     for i in 1..model.n_links() {
         let link = &model.links[i];

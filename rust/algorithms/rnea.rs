@@ -57,6 +57,12 @@ pub fn rnea_in(
     flow: Option<&Flow>,
     out: &mut [f64],
 ) {
+    debug_assert!(zeta.len() == model.nv && out.len() == model.nv, "rnea: zeta and out must have nv entries");
+    debug_assert!(zeta_dot.is_none_or(|a| a.len() == model.nv), "rnea: zeta_dot must have nv entries");
+    debug_assert!(
+        data.X_P.len() == model.n_links() && data.M.nrows() == model.nv,
+        "rnea: data not made from this model"
+    );
     let nb = model.n_links();
     let need_v = terms.coriolis || terms.damping || zeta_dot.is_some();
     if need_v {

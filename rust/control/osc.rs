@@ -471,6 +471,14 @@ impl Controller {
         xi: &[f64],
         zeta: &[f64],
     ) -> Result<()> {
+        debug_assert!(
+            xi.len() == model.nq && zeta.len() == model.nv,
+            "prepare: xi must have nq entries, zeta nv"
+        );
+        debug_assert!(
+            cd.task_row.len() == self.tasks.len() + 1 && cd.Minv.nrows() == model.nv,
+            "prepare: cd not made by this controller for this model"
+        );
         forward_kinematics(model, data, xi);
         forward_velocity(model, data, zeta);
         let nv = model.nv;
