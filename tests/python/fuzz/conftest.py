@@ -7,6 +7,7 @@
 - ``smoke``: 20 examples per target, for a quick look while editing a strategy.
 
 Select one with ``UVMS_OSC_FUZZ_PROFILE=fuzz`` or Hypothesis's own ``--hypothesis-profile``.
+``UVMS_OSC_FUZZ_PROGRESS=FILE`` keeps the count of examples run in FILE (for long runs).
 No profile has a wall-clock ``deadline``: on a shared machine it would fail on noise. A hang
 is caught instead by the worker's hard timeout (``UVMS_OSC_FUZZ_TIMEOUT`` seconds, default
 60), and it is reported, and shrunk, like any other failure.
@@ -34,6 +35,9 @@ settings.load_profile(os.environ.get("UVMS_OSC_FUZZ_PROFILE", "ci"))
 @pytest.fixture(scope="session")
 def worker():
     """The fuzz targets' worker process (``fuzz_worker.Worker``)."""
-    w = Worker(timeout=float(os.environ.get("UVMS_OSC_FUZZ_TIMEOUT", "60")))
+    w = Worker(
+        timeout=float(os.environ.get("UVMS_OSC_FUZZ_TIMEOUT", "60")),
+        progress=os.environ.get("UVMS_OSC_FUZZ_PROGRESS"),
+    )
     yield w
     w.close()

@@ -110,8 +110,9 @@ def _serve(conn) -> None:  # pragma: no cover - runs in the child
 class Worker:
     """The parent's handle on the child; :meth:`call` runs one case."""
 
-    def __init__(self, timeout: float = 60.0):
+    def __init__(self, timeout: float = 60.0, progress: str | None = None):
         self.timeout = timeout
+        self.progress = progress  # a file that holds the count of calls, every 200
         self._ctx = multiprocessing.get_context("spawn")
         self._proc = None
         self._conn = None
@@ -137,6 +138,9 @@ class Worker:
         if self._proc is None or not self._proc.is_alive():
             self._start()
         self.calls += 1
+        if self.progress and self.calls % 200 == 0:
+            with open(self.progress, "w") as fh:
+                fh.write(f"{self.calls}\n")
         self._conn.send((case, args))
         wait = self.timeout if timeout is None else timeout
         try:

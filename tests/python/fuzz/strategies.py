@@ -80,7 +80,7 @@ def valid_doc(draw):
     docs = shipped_docs()
     name = draw(st.sampled_from([*docs, "random"]))
     if name != "random":
-        return copy.deepcopy(docs[name])
+        return docs[name]  # mutated() copies it
     seed = draw(st.integers(0, 2**32 - 1))
     n = draw(st.integers(1, 12))
     tree = draw(st.booleans())
@@ -154,6 +154,34 @@ def _paths(doc, prefix=()):
     return out
 
 
+def _copy(x):
+    """A deep copy of a document of dicts and lists (the leaves are immutable); much faster
+    than ``copy.deepcopy``, which dominated the time per example."""
+    if isinstance(x, dict):
+        return {k: _copy(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_copy(v) for v in x]
+    return x
+
+
+@st.composite
+def _node(draw, doc):
+    """A random ``(path, node)`` of ``doc`` by descent from the root: at each level stop
+    with probability 1/8, else go into a random child (O(depth) draws, not O(size))."""
+    path, node = (), doc
+    while True:
+        if isinstance(node, dict):
+            kids = list(node.items())
+        elif isinstance(node, list):
+            kids = list(enumerate(node))
+        else:
+            kids = []
+        if not kids or draw(st.integers(0, 7)) == 0:
+            return path, node
+        key, node = kids[draw(st.integers(0, len(kids) - 1))]
+        path = (*path, key)
+
+
 def _get(doc, path):
     for k in path:
         doc = doc[k]
@@ -186,7 +214,7 @@ def _strings(doc):
 @st.composite
 def mutation(draw, doc):
     """One edit of ``doc`` (in place where possible); returns the new document."""
-    path, node = draw(st.sampled_from(_paths(doc)))
+    path, node = draw(_node(doc))
     ops = ["replace"]
     if path:
         ops.append("delete")
@@ -249,7 +277,7 @@ def mutation(draw, doc):
         return _set(doc, path, a.tolist())
     if op == "duplicate":
         i = draw(st.integers(0, len(node) - 1))
-        node.insert(draw(st.integers(0, len(node))), copy.deepcopy(node[i]))
+        node.insert(draw(st.integers(0, len(node))), _copy(node[i]))
         return doc
     if op == "swap":
         i, j = draw(st.integers(0, len(node) - 1)), draw(st.integers(0, len(node) - 1))
@@ -257,7 +285,7 @@ def mutation(draw, doc):
         return doc
     if op == "grow":
         k = draw(st.sampled_from([2, 3, 10, 40]))
-        return _set(doc, path, [copy.deepcopy(v) for _ in range(k) for v in node])
+        return _set(doc, path, [_copy(v) for _ in range(k) for v in node])
     if op == "truncate":
         return _set(doc, path, node[: draw(st.integers(0, len(node) - 1))])
     # rename: another string of the document (cycles, self-parents, duplicates) or a new one
@@ -269,7 +297,7 @@ def mutation(draw, doc):
 
 @st.composite
 def mutated(draw, base, max_edits=3):
-    doc = copy.deepcopy(base)
+    doc = _copy(base)
     for _ in range(draw(st.integers(1, max_edits))):
         doc = draw(mutation(doc))
     return doc
@@ -491,7 +519,7 @@ def mutated_urdf(draw):
     urdf_bytes = draw(edit_xml(text)) if what != "sidecar" or hydro is None else text.encode()
     if hydro is None:
         return urdf_bytes, None, "none"
-    side = draw(mutated(hydro)) if what != "urdf" else copy.deepcopy(hydro)
+    side = draw(mutated(hydro)) if what != "urdf" else _copy(hydro)
     if draw(st.booleans()):
         try:
             return urdf_bytes, toml_text(side).encode("utf-8", "surrogatepass"), "file"

@@ -219,13 +219,6 @@ LAW_SPECS = [
 ]
 
 
-@st.composite
-def reference_specs(draw):
-    from fuzz_cases import study
-
-    return [r.native_spec() for r in study()[2].references]
-
-
 def _field(doc, key):
     """``doc[key]`` of a mutated one-key document (the edit may have replaced the root)."""
     return doc.get(key) if isinstance(doc, dict) else doc
