@@ -788,6 +788,8 @@ def parse_urdf(
     rho = float(settings.get("fluid_density", DEFAULT_FLUID_DENSITY))
     for body in bodies.values():
         if body.volume < 0.0:  # UUV neutrally_buoyant: buoyancy equals the link's weight
+            if not (rho > 0.0 and math.isfinite(rho)):
+                raise _fail(f"link {body.name!r}: neutrally_buoyant needs a positive fluid_density, got {rho}")
             body.volume = body.mass / rho
 
     # The base: the root, or a link welded to it by fixed joints.
@@ -956,8 +958,12 @@ def read_urdf(path: str | os.PathLike, hydrodynamics: Any = None, base_link: str
     """Read a URDF file (and an optional sidecar TOML path or dict) into a ``URDFModel``."""
     path = os.fspath(path)
     _check_xacro("", path)
-    with open(path, encoding="utf-8") as fh:
-        text = fh.read()
+    with open(path, "rb") as fh:
+        data = fh.read()
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as e:  # a bad document, not an I/O failure
+        raise _fail(f"{os.path.basename(path)}: not valid UTF-8 (at byte {e.start})") from None
     return parse_urdf(text, hydrodynamics, base_link, source=os.path.basename(path))
 
 

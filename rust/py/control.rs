@@ -191,7 +191,16 @@ impl PyController {
         let (xi, zeta) = (xi_arg(xi, m.nq)?, vec_arg(zeta, "zeta", m.nv)?);
         let (xi, zeta) = (xi.as_slice()?, zeta.as_slice()?);
         let r = self.ctrl.tasks.len();
-        let items: Vec<Bound<'py, PyAny>> = accelerations.try_iter()?.collect::<PyResult<_>>()?;
+        let items: Vec<Bound<'py, PyAny>> = accelerations
+            .try_iter()
+            .map_err(|_| {
+                PyTypeError::new_err(format!(
+                    "accelerations: expected a sequence of {} arrays (one per task), got {}",
+                    self.ctrl.tasks.len(),
+                    accelerations.get_type()
+                ))
+            })?
+            .collect::<PyResult<_>>()?;
         if items.len() != r {
             return Err(PyValueError::new_err(format!(
                 "accelerations: expected {r} arrays (one per task), got {}",

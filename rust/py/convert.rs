@@ -36,6 +36,7 @@ pub fn vec_arg<'py>(obj: &Bound<'py, PyAny>, name: &str, n: usize) -> PyResult<P
     let arr: PyReadonlyArray1<'py, f64> = match obj.extract::<PyReadonlyArray1<'py, f64>>() {
         Ok(a) if a.is_c_contiguous() => a,
         _ => {
+            reject_complex(obj, name, &format!("({n},)"))?;
             let a = super::py_modules::numpy_ascontiguousarray(obj.py())?.call1((obj, "float64")).map_err(
                 |e| {
                     PyValueError::new_err(format!(
@@ -61,6 +62,19 @@ pub fn vec_arg<'py>(obj: &Bound<'py, PyAny>, name: &str, n: usize) -> PyResult<P
         return Err(PyValueError::new_err(format!("{name}: entry {k} is not finite ({})", s[k])));
     }
     Ok(arr)
+}
+
+/// A complex array (or NumPy scalar) would be cast to float64 with only a warning, its
+/// imaginary part dropped: refuse it by name.
+pub fn reject_complex(obj: &Bound<'_, PyAny>, name: &str, want: &str) -> PyResult<()> {
+    if let Ok(dtype) = obj.getattr("dtype") {
+        if dtype.getattr("kind").and_then(|k| k.extract::<String>()).is_ok_and(|k| k == "c") {
+            return Err(PyValueError::new_err(format!(
+                "{name}: expected real numbers of shape {want}, got a complex array"
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// `xi` (nq): `vec_arg` plus a quaternion that can be normalised.
@@ -93,6 +107,7 @@ pub fn mat_arg(
         r.map(|x| x.to_string()).unwrap_or("m".into()),
         c.map(|x| x.to_string()).unwrap_or("n".into())
     );
+    reject_complex(obj, name, &want)?;
     let a = super::py_modules::numpy_ascontiguousarray(obj.py())?.call1((obj, "float64")).map_err(|e| {
         PyValueError::new_err(format!("{name}: cannot convert to a float64 array of shape {want}: {e}"))
     })?;

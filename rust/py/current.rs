@@ -21,6 +21,7 @@ pub fn flow_arg(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Flow>> {
     if obj.is_none() {
         return Ok(None);
     }
+    super::convert::reject_complex(obj, "current", "(3,) or (2, 3)")?;
     let a = py_modules::numpy_ascontiguousarray(obj.py())?.call1((obj, "float64")).map_err(|e| {
         PyValueError::new_err(format!("current: expected v_c (3,) or (v_c, a_c) (2, 3), floats: {e}"))
     })?;

@@ -79,6 +79,11 @@ BAD_SPECS = [
     ("model-none", lambda d: None, E, "model", None),
     ("model-empty", lambda d: {}, E, "links", None),
     ("top-unknown-key", _set(["colour"], "red"), E, "model.colour", "unknown field"),
+    # found by the fuzzer (tests/python/fuzz): an empty key read "model.: unknown field"; a
+    # key that would not read as one path component is quoted
+    ("top-empty-key", _set([""], 1.0), E, 'model."": unknown field', None),
+    ("link-key-with-space", _set(["links", 1, "a b"], 1.0), E, 'links[1]."a b": unknown field', None),
+    ("damping-key-with-dot", _set(["links", 1, "damping", "C.d"], 1.0), E, 'links[1].damping."C.d"', None),
     ("gravity-short", _set(["gravity"], [0.0, 0.0]), E, "gravity", None),
     ("gravity-nan", _set(["gravity"], [0.0, 0.0, math.nan]), E, "gravity", None),
     ("gravity-string", _set(["gravity"], "down"), E, "gravity", None),
@@ -366,6 +371,12 @@ BAD_SPECS = [
     # --- extra frames
     ("frames-not-list", _set(["frames"], 5), E, "frames", None),
     ("frames-string", _set(["frames"], "end_effector"), E, "frames", None),
+    # found by the fuzzer (tests/python/fuzz): the reference read a falsy non-list (0.0,
+    # False, "") as "no frames" (``spec.get("frames") or []``), the core rejected it
+    ("frames-zero", _set(["frames"], 0.0), E, "frames", None),
+    ("frames-empty-string", _set(["frames"], ""), E, "frames", None),
+    ("thrusters-false", _set(["thrusters"], False), E, "thrusters", None),
+    ("thrusters-empty-dict", _set(["thrusters"], {}), E, "thrusters", None),
     ("frame-link-unknown", _set(["frames", 1, "link"], "nope"), E, "frames[1].link", "unknown link"),
     ("frame-link-missing", _delete(["frames", 1, "link"]), E, "frames[1].link", "missing"),
     ("frame-name-duplicate-link", _set(["frames", 0, "name"], "link_2"), E, "frames[0].name", "duplicate"),

@@ -55,8 +55,11 @@ def test_compute_wrong_accelerations():
     )
     expect(ValueError, c.compute, xi, zeta, [a[0], "abc", a[2]], match=r"accelerations\[1\]")
     expect(ValueError, c.compute, xi, zeta, np.zeros((3, 6)), match=r"accelerations\[2\].*\(8,\)")
-    expect(TypeError, c.compute, xi, zeta, None)
-    expect(TypeError, c.compute, xi, zeta, 3.0)
+    # found by the fuzzer (tests/python/fuzz): a float or None gave Python's own
+    # "'float' object is not iterable", which named no argument
+    expect(TypeError, c.compute, xi, zeta, None, match=r"^accelerations: expected a sequence")
+    expect(TypeError, c.compute, xi, zeta, 3.0, match=r"^accelerations: expected a sequence")
+    expect(TypeError, c.compute, xi, zeta, np.float64(3.0), match=r"^accelerations")
     expect(ValueError, c.compute, xi[:-1], zeta, a, match=r"^xi.*\(15,\)")
     expect(ValueError, c.compute, xi, np.full(14, np.inf), a, match=r"^zeta.*finite")
     _same_output(c.compute(xi, zeta, a), good)

@@ -94,6 +94,10 @@ def _bad_arrays(n):
         ("objects", np.array([object()] * n), rf"\({n},\)"),
         ("nan", nan, "finite"),
         ("inf", inf, "finite"),
+        # found by the fuzzer (tests/python/fuzz): a complex array was cast to float64 with
+        # only a ComplexWarning, its imaginary part silently dropped
+        ("complex", np.full(n, 1.0 + 0.5j), "complex"),
+        ("complex-scalar", np.complex128(1.0), rf"\({n},\)"),
     ]
 
 
@@ -262,6 +266,7 @@ BAD_VECTORS = {
     "inf": lambda n: np.r_[np.inf, np.zeros(n - 1)],
     "strings": lambda n: ["a"] * n,
     "None": lambda n: None,
+    "complex": lambda n: np.full(n, 1.0 + 0.5j),  # found by the fuzzer: was cast, imaginary part lost
 }
 
 

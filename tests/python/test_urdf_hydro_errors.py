@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import uvms_osc
-from uvms_osc import urdf
+from uvms_osc import reference, urdf
 
 # A 6x6 added mass with couplings (positive definite), row-major as UUV Simulator wants it.
 M_A_BASE = np.array(
@@ -343,3 +343,22 @@ def test_sidecar_of_the_wrong_type_names_the_argument(side):
     None reached os.fspath, whose TypeError did not name the argument."""
     with pytest.raises(TypeError, match=r"^hydrodynamics: expected a path, a dict or None"):
         urdf.parse_urdf(ARM, side)
+
+
+@pytest.mark.parametrize("backend", [uvms_osc.Model, reference.Model], ids=["rust", "reference"])
+def test_urdf_file_not_utf8_is_a_model_error(tmp_path, backend):
+    """Found by the fuzzer (tests/python/fuzz): a URDF file with bytes that are not UTF-8
+    raised UnicodeDecodeError; it is a bad document, a ModelError naming the file."""
+    path = tmp_path / "robot.urdf"
+    path.write_bytes(b'<robot name="r"><link name="\xff"/></robot>')
+    with pytest.raises(uvms_osc.ModelError, match=r"^robot\.urdf: not valid UTF-8"):
+        backend.from_urdf(path)
+
+
+@pytest.mark.parametrize("rho", ["0", "-1000"])
+def test_neutrally_buoyant_link_needs_a_positive_fluid_density(tmp_path, rho):
+    """Found by the fuzzer (tests/python/fuzz): a UUV block with fluid_density 0 and a
+    neutrally buoyant link divided by zero (ZeroDivisionError from volume = m / rho)."""
+    text = uuv_urdf().replace("<fluid_density>1028.0</fluid_density>", f"<fluid_density>{rho}</fluid_density>")
+    with pytest.raises(uvms_osc.ModelError, match=r"^link 'fin': neutrally_buoyant needs a positive fluid_density"):
+        uvms_osc.Model.from_urdf(_write(tmp_path, text))

@@ -28,6 +28,7 @@ and the parity tests only mean something if the two are written differently. It 
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import sys
@@ -163,7 +164,10 @@ def _check_keys(d: Any, allowed: set, path: str) -> None:
     for key in d:
         if key not in allowed:
             expected = ", ".join(sorted(allowed))
-            raise ModelError(f"{path}.{key}: unknown field (expected one of: {expected})")
+            # a key that would not read as one path component is quoted (as the core does)
+            odd = not isinstance(key, str) or key == "" or any(c.isspace() or c in '.[]:"' for c in key)
+            shown = json.dumps(key, ensure_ascii=False) if odd and isinstance(key, str) else key
+            raise ModelError(f"{path}.{shown}: unknown field (expected one of: {expected})")
 
 
 def _require(d: Mapping, key: str, path: str) -> Any:
@@ -423,7 +427,7 @@ class Model:
 
         # Extra frames; every link name and every frame name is a valid frame.
         self._frames: list[_Frame] = []
-        frames = spec.get("frames") or []
+        frames = _get(spec, "frames", [])
         if isinstance(frames, (str, bytes)) or not isinstance(frames, Sequence):
             raise ModelError("frames: expected a list")
         names = set(link_index)
@@ -443,7 +447,7 @@ class Model:
 
         # Thrusters (eelume.md, "Thrusters").
         self._thrusters: list[_Thruster] = []
-        thrusters = spec.get("thrusters") or []
+        thrusters = _get(spec, "thrusters", [])
         if isinstance(thrusters, (str, bytes)) or not isinstance(thrusters, Sequence):
             raise ModelError("thrusters: expected a list")
         for j, t in enumerate(thrusters):
@@ -622,6 +626,8 @@ class Model:
     # ----------------------------------------------------------------------------------
     @staticmethod
     def _vector(value: Any, n: int, name: str) -> np.ndarray:
+        if np.iscomplexobj(value):  # a cast to float64 would drop the imaginary part
+            raise ValueError(f"{name}: expected real numbers of shape ({n},), got a complex array")
         try:
             a = np.asarray(value, dtype=float)
         except (TypeError, ValueError):

@@ -84,7 +84,12 @@ class Outcome:
 
 
 def _serve(conn) -> None:  # pragma: no cover - runs in the child
+    import warnings
+
     import fuzz_cases
+
+    # A cast that silently drops data is a finding too: complex to float64 warns only.
+    warnings.filterwarnings("error", category=getattr(np, "exceptions", np).ComplexWarning)
 
     while True:
         try:

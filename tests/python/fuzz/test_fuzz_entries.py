@@ -62,14 +62,17 @@ def scalar_arg(draw, good, valid_others=()):
 
 
 @st.composite
-def current_arg(draw):
+def current_arg(draw, accelerating=True):
+    """``current``: None, ``v_c`` (3,), ``(v_c, a_c)`` (2, 3) (valid only where
+    ``accelerating``: the model's methods, not the Simulator) or something wrong."""
     how = draw(st.sampled_from(["none", "v", "va", "bad"]))
     if how == "none":
         return None, False
     if how == "v":
         return draw(argument([0.1, -0.2, 0.05]))
     if how == "va":
-        return draw(argument(np.array([[0.1, 0.0, 0.0], [0.0, 0.01, 0.0]])))
+        value, changed = draw(argument(np.array([[0.1, 0.0, 0.0], [0.0, 0.01, 0.0]])))
+        return value, changed or not accelerating
     return draw(scalars), True
 
 
@@ -286,7 +289,7 @@ def simulator_call(draw):
         }
         form = draw(st.sampled_from(["dict", "duck", "array"]))
         if form == "array":
-            kwargs["current"], c = draw(current_arg())
+            kwargs["current"], c = draw(current_arg(accelerating=False))
             changed += ["current"] * c
         else:
             spec = _field(draw(mutated({"current": base}, max_edits=2)), "current")
