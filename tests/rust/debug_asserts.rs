@@ -92,7 +92,7 @@ fn rnea_short_zeta_dot() {
 fn forward_dynamics_short_tau() {
     let (model, mut d, xi, zeta) = setup();
     let mut out = vec![0.0; model.nv];
-    let _ = forward_dynamics(&model, &mut d, &xi, &zeta, &vec![0.0; 2], &mut out);
+    let _ = forward_dynamics(&model, &mut d, &xi, &zeta, &[0.0; 2], &mut out);
 }
 
 #[test]
