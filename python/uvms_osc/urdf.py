@@ -361,8 +361,12 @@ def _load_sidecar(hydrodynamics: Any) -> tuple[dict, str]:
     try:
         with open(path, "rb") as fh:
             data = tomllib.load(fh)
+    except UnicodeDecodeError as e:
+        raise _fail(f"{os.path.basename(path)}: not valid UTF-8 (at byte {e.start})") from None
     except tomllib.TOMLDecodeError as e:
         raise _fail(f"{path}: not valid TOML ({e})") from None
+    except ValueError as e:  # open(): "embedded null byte"
+        raise ValueError(f"hydrodynamics: {e}") from None
     return data, os.path.basename(path)
 
 
@@ -789,7 +793,9 @@ def parse_urdf(
     for body in bodies.values():
         if body.volume < 0.0:  # UUV neutrally_buoyant: buoyancy equals the link's weight
             if not (rho > 0.0 and math.isfinite(rho)):
-                raise _fail(f"link {body.name!r}: neutrally_buoyant needs a positive fluid_density, got {rho}")
+                raise _fail(
+                    f"link {body.name!r}: neutrally_buoyant needs a positive fluid_density, got {rho}"
+                )
             body.volume = body.mass / rho
 
     # The base: the root, or a link welded to it by fixed joints.

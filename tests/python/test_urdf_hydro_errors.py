@@ -359,6 +359,25 @@ def test_urdf_file_not_utf8_is_a_model_error(tmp_path, backend):
 def test_neutrally_buoyant_link_needs_a_positive_fluid_density(tmp_path, rho):
     """Found by the fuzzer (tests/python/fuzz): a UUV block with fluid_density 0 and a
     neutrally buoyant link divided by zero (ZeroDivisionError from volume = m / rho)."""
-    text = uuv_urdf().replace("<fluid_density>1028.0</fluid_density>", f"<fluid_density>{rho}</fluid_density>")
-    with pytest.raises(uvms_osc.ModelError, match=r"^link 'fin': neutrally_buoyant needs a positive fluid_density"):
+    text = uuv_urdf().replace(
+        "<fluid_density>1028.0</fluid_density>", f"<fluid_density>{rho}</fluid_density>"
+    )
+    with pytest.raises(
+        uvms_osc.ModelError, match=r"^link 'fin': neutrally_buoyant needs a positive fluid_density"
+    ):
         uvms_osc.Model.from_urdf(_write(tmp_path, text))
+
+
+def test_sidecar_path_with_a_null_byte_names_the_argument():
+    """Found by the fuzzer (tests/python/fuzz): open() refused the path with its own
+    ValueError "embedded null byte", which named no argument."""
+    with pytest.raises(ValueError, match=r"^hydrodynamics: .*null byte"):
+        urdf.parse_urdf(ARM, "side\x00car.toml")
+
+
+def test_sidecar_file_not_utf8_is_a_model_error(tmp_path):
+    """As the URDF file itself: a sidecar that is not UTF-8 is a bad document."""
+    path = tmp_path / "hydro.toml"
+    path.write_bytes(b"fluid_density = 1000.0\n# \xff\n")
+    with pytest.raises(uvms_osc.ModelError, match=r"^hydro\.toml: not valid UTF-8"):
+        urdf.parse_urdf(ARM, path)

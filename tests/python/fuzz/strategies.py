@@ -230,7 +230,9 @@ def mutation(draw, doc):
         ops += ["rename", "rename"]
     op = draw(st.sampled_from(ops))
     if op == "replace":
-        return _set(doc, path, draw(bad_values))
+        # a copy: the strategies' own [] and {} must not be edited by a later mutation
+        # (that was external state, and hypothesis said FlakyStrategyDefinition)
+        return _set(doc, path, _copy(draw(bad_values)))
     if op == "delete":
         parent = _get(doc, path[:-1])
         del parent[path[-1]]
@@ -239,7 +241,7 @@ def mutation(draw, doc):
         key = draw(
             st.one_of(st.sampled_from(["colour", "mass", "name", "links", "ü", ""]), st.text(max_size=8))
         )
-        node[key] = draw(bad_values)
+        node[key] = _copy(draw(bad_values))
         return doc
     if op == "number":
         how = draw(st.sampled_from(["negate", "huge", "tiny", "nan", "inf", "int", "str", "bool"]))
