@@ -239,3 +239,18 @@ def run_batch(n_sims: int, threads):
         )
     out = _core.run_batch(sims, threads)
     return sorted(out)
+
+
+def study_file(form: str, payload):
+    """A study file (``uvms_osc.studies``): ``StudySpec.from_dict`` of a dict, or
+    ``studies.load`` of a TOML file; a valid one survives its own dict form."""
+    from uvms_osc import studies
+    from uvms_osc.studies.spec import StudySpec
+
+    if form == "dict":
+        spec = StudySpec.from_dict(payload)
+    else:
+        spec = studies.load(_tmpfile("study.toml", payload))
+    again = StudySpec.from_dict(spec.to_dict(), check=False)
+    assert again.to_dict() == spec.to_dict(), "a study's to_dict does not round-trip"
+    return spec.name

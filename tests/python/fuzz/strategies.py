@@ -604,3 +604,38 @@ def _poke(good, i, v):
     if a.size:
         a.flat[i] = v
     return a
+
+
+# ======================================================================================
+# study files (uvms_osc.studies)
+# ======================================================================================
+@functools.cache
+def shipped_studies() -> dict[str, tuple[str, dict]]:
+    """The shipped study files: name -> (text, parsed)."""
+    from uvms_osc import studies
+
+    out = {}
+    for name in ("eelume", "bluerov2_alpha"):
+        with open(studies.shipped(name), encoding="utf-8") as fh:
+            text = fh.read()
+        out[name] = (text, tomllib.loads(text))
+    return out
+
+
+@st.composite
+def mutated_study(draw):
+    """``(form, payload)``: ``("dict", a mutated parsed study)`` for ``StudySpec.from_dict``,
+    or ``("toml", bytes)`` for ``studies.load`` of a file: the shipped text edited as text, or
+    the TOML of a mutated study."""
+    name = draw(st.sampled_from(sorted(shipped_studies())))
+    text, parsed = shipped_studies()[name]
+    form = draw(st.sampled_from(["dict", "toml", "text"]))
+    if form == "text":
+        return "toml", draw(edit_text(text))
+    doc = draw(mutated(parsed))
+    if form == "dict":
+        return "dict", doc
+    try:
+        return "toml", toml_text(doc).encode("utf-8", "surrogatepass")
+    except (TypeError, AttributeError):
+        return "dict", doc

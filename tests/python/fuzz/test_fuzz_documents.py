@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from fuzz_oracle import assert_clean, names_doc_path, names_location
 from hypothesis import given, note
-from strategies import mutated_doc, mutated_toml, mutated_urdf
+from strategies import mutated_doc, mutated_study, mutated_toml, mutated_urdf
 
 MODEL_ERROR = ("ModelError",)
 
@@ -48,3 +48,18 @@ def test_fuzz_model_urdf(worker, case):
     if isinstance(sidecar, str) and form == "dict":  # the edit made the sidecar a path
         allowed += ("FileNotFoundError", "IsADirectoryError")
     _both(worker.call("model_urdf", text, sidecar, form), names_location, allowed)
+
+
+def _study_where(message: str) -> bool:
+    """The message starts with a key path of the study (``tasks[1].frame: ...``), the file
+    or "study"."""
+    return names_location(message)
+
+
+@given(case=mutated_study())
+def test_fuzz_study_file(worker, case):
+    """A study file (issue 16's format): a valid study, or ValueError/TypeError naming the
+    key's path (docs/study-file.md)."""
+    form, payload = case
+    out = worker.call("study_file", form, payload)
+    assert_clean(out, ("ValueError", "TypeError"), _study_where, "study file")
