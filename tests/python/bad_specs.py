@@ -160,6 +160,10 @@ BAD_SPECS = [
     ("mass-nan", _set(["links", 3, "mass"], math.nan), E, "links[3].mass", "finite"),
     ("mass-string", _set(["links", 1, "mass"], "heavy"), E, "links[1].mass", None),
     ("mass-bool", _set(["links", 1, "mass"], True), E, "links[1].mass", None),
+    # found by the fuzzer (tests/python/fuzz): the reference took integers beyond 64 bits
+    # (TOML's range, and the core's), the core refused them
+    ("mass-int-too-large", _set(["links", 1, "mass"], 2**64), E, "links[1].mass", "out of range"),
+    ("gravity-int-too-large", _set(["gravity"], [0, 0, 2**63]), E, "gravity", "out of range"),
     ("mass-list", _set(["links", 1, "mass"], [1.0]), E, "links[1].mass", None),
     ("mass-missing", _delete(["links", 1, "mass"]), E, "links[1].mass", "missing"),
     ("com-short", _set(["links", 1, "com"], [0.0, 0.0]), E, "links[1].com", None),

@@ -176,20 +176,27 @@ def _require(d: Mapping, key: str, path: str) -> Any:
     return d[key]
 
 
+#: Integers of the schema are 64-bit (TOML's range, and the core's).
+_INT64 = (-(2**63), 2**63 - 1)
+
+
 def _number(value: Any, path: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise ModelError(f"{path}: expected a number, got {value!r}")
+    if isinstance(value, int) and not _INT64[0] <= value <= _INT64[1]:
+        raise ModelError(f"{path}: integer out of range")
     x = float(value)
     if not math.isfinite(x):
         raise ModelError(f"{path}: not finite ({x})")
     return x
 
 
-def _first_non_number(value: Any, path: str) -> tuple[str, Any] | None:
+def _first_non_number(value: Any, path: str) -> tuple[str, str] | None:
     """The first entry of a nested list that is not a number (a string or a bool that
-    ``np.array(..., dtype=float)`` would convert), as ``(its path, itself)``."""
+    ``np.array(..., dtype=float)`` would convert, an integer beyond 64 bits), as ``(its
+    path, what is wrong)``."""
     if isinstance(value, np.ndarray):
-        return None if value.dtype.kind in "iuf" else (path, value)
+        return None if value.dtype.kind in "iuf" else (path, f"expected numbers, got dtype {value.dtype}")
     if isinstance(value, (list, tuple)):
         for i, v in enumerate(value):
             bad = _first_non_number(v, f"{path}[{i}]")
@@ -197,14 +204,16 @@ def _first_non_number(value: Any, path: str) -> tuple[str, Any] | None:
                 return bad
         return None
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        return path, value
+        return path, f"expected a number, got {value!r}"
+    if isinstance(value, int) and not _INT64[0] <= value <= _INT64[1]:
+        return path, "integer out of range"
     return None
 
 
 def _array(value: Any, shape: tuple, path: str) -> np.ndarray:
     bad = _first_non_number(value, path) if isinstance(value, (list, tuple, np.ndarray)) else None
     if bad is not None:
-        raise ModelError(f"{bad[0]}: expected a number, got {bad[1]!r}")
+        raise ModelError(f"{bad[0]}: {bad[1]}")
     try:
         a = np.array(value, dtype=float)
     except (TypeError, ValueError):

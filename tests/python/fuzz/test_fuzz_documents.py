@@ -25,9 +25,21 @@ def _both(outcome, where, allowed=MODEL_ERROR):
     )
 
 
+def _doc_where(doc):
+    """A schema path, or one of the document's own top-level keys (an extra key whose value
+    cannot even be converted is named as it is: ``colour: unsupported type``)."""
+    keys = [k for k in doc if isinstance(k, str) and k] if isinstance(doc, dict) else []
+
+    def where(message: str) -> bool:
+        return names_doc_path(message) or any(message.startswith((f"{k}:", f"{k}[", f"{k}.")) for k in keys)
+
+    where.__doc__ = names_doc_path.__doc__
+    return where
+
+
 @given(doc=mutated_doc())
 def test_fuzz_model_dict(worker, doc):
-    _both(worker.call("model_dict", doc), names_doc_path)
+    _both(worker.call("model_dict", doc), _doc_where(doc))
 
 
 def _toml_where(message: str) -> bool:
@@ -46,7 +58,7 @@ def test_fuzz_model_urdf(worker, case):
     note(text.decode("utf-8", "replace"))
     allowed = ("ModelError", "TypeError")
     if isinstance(sidecar, str) and form == "dict":  # the edit made the sidecar a path
-        allowed += ("FileNotFoundError", "IsADirectoryError")
+        allowed += ("FileNotFoundError", "IsADirectoryError", "ValueError")  # ValueError: a null byte
     _both(worker.call("model_urdf", text, sidecar, form), names_location, allowed)
 
 
