@@ -175,7 +175,9 @@ def controller_call(draw):
 def test_fuzz_controller(worker, call):
     kwargs, specs, xi, zeta, accs, changed = call
     out = worker.call("controller", kwargs, specs, xi, zeta, accs)
-    where = names_any(*changed, "native_spec()", "tasks[0]", "tasks[1]", "tasks[2]")
+    # tasks whose spec changed may change their dimension: then the accelerations no longer fit
+    extra = ("accelerations",) if "tasks" in changed else ()
+    where = names_any(*changed, *extra, "native_spec()", "tasks[0]", "tasks[1]", "tasks[2]")
     kind = assert_clean(out, where=where, what="TaskPriorityController")
     assert kind == "ok" or changed, f"failed on valid arguments: {out}"
 
@@ -320,7 +322,9 @@ def simulator_call(draw):
 def test_fuzz_simulator(worker, call):
     laws, refs, tasks, kwargs, ops, changed = call
     out = worker.call("simulator", laws, refs, tasks, kwargs, ops)
-    where = names_any(*changed, "native_spec()")
+    # a task whose spec changed may change its dimension: then its law or reference no longer fits
+    extra = ("task_laws", "references") if "tasks" in changed else ()
+    where = names_any(*changed, *extra, "native_spec()")
     kind = assert_clean(out, where=where, what="Simulator")
     assert kind == "ok" or changed, f"failed on valid arguments: {out}"
 
