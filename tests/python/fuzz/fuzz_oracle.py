@@ -19,7 +19,7 @@ FORBIDDEN = ("PanicException", "SystemError", "MemoryError", "RecursionError")
 
 #: The top-level keys of the model schema; "model" is the document itself.
 DOC_ROOTS = ("model", "gravity", "fluid_density", "links", "frames", "thrusters")
-_DOC_PATH = re.compile(r"^(" + "|".join(DOC_ROOTS) + r")(\[\d+\]|\.[^\s:]+|\b)*: \S")
+_DOC_PATH = re.compile(r"^(" + "|".join(DOC_ROOTS) + r')(\[\d+\]|\."(?:[^"\\]|\\.)*"|\.[^\s:]+|\b)*: \S')
 
 
 def names_doc_path(message: str) -> bool:
