@@ -433,5 +433,5 @@ BAD_SPECS = [
 #: Entries the Rust core does not reject yet (a bug to fix in rust/spec.rs, not here):
 #: id -> what happens.
 RUST_GAPS: dict[str, str] = {
-    "damping-diagonal-linear-missing": "the core builds a diagonal damping without linear (found by the fuzzer)",
+    "damping-diagonal-linear-missing": "the core builds a diagonal damping without linear (fuzzer)",
 }
