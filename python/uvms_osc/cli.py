@@ -5,6 +5,11 @@
   [--jobs N]``: a study (a study file, docs/study-file.md, or a shipped one; ``--scenario`` is
   the old name of ``--study``), its summary.json, runs, figures (:func:`uvms_osc.studies.run`).
 - ``uvms-osc animate RUN --out FILE.gif|FILE.mp4 [--fps 25] [--every K]``: 3-D playback of a
+  saved run on the model stored in it (``RUN`` is the prefix ``DIR/runs/gsta`` or a file
+  ``DIR/runs/gsta.npz``).
+- ``uvms-osc robustness --cases N --scales S... --out DIR [--resume] [...]``: a robustness
+  campaign (:mod:`uvms_osc.robustness`), journaling its rows as they finish and writing
+  ``cases.csv``, ``summary.json`` and ``robustness.png``; ``--resume`` continues it.
   saved run (``RUN`` is the prefix of ``RUN.npz``/``RUN.json``, e.g. ``DIR/runs/gsta``).
 - ``uvms-osc robustness --cases N --scales S... --out DIR [...]``: a robustness campaign
   (:mod:`uvms_osc.robustness`), writing ``cases.csv``, ``summary.json`` and
@@ -97,41 +102,61 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--no-figures", action="store_true", help="skip the figures")
     r.add_argument("--animate", action="store_true", help="also write a GIF of the study's animated runs")
     a = sub.add_parser("animate", help="3-D playback of a saved run as GIF or MP4")
-    a.add_argument("run", help="prefix of a saved run (RUN.npz, RUN.json), e.g. DIR/runs/gsta")
-    a.add_argument("--out", required=True, help="output file, .gif (Pillow) or .mp4 (imageio-ffmpeg)")
-    a.add_argument("--fps", type=int, default=25, help="frames per second (default 25)")
-    a.add_argument("--every", type=int, default=None, help="every K-th sample is a frame (default: 0.2 s)")
     a.add_argument(
-        "--vehicle",
-        choices=("auto",) + SCENARIOS,
-        default="auto",
-        help="the run's vehicle (default: from the run's metadata)",
+        "run",
+        help="a saved run: its prefix (DIR/runs/gsta) or one of its files (DIR/runs/gsta.npz); "
+        "the model is the one stored in the run",
+    )
+    a.add_argument("--out", required=True, help="output file, .gif (Pillow) or .mp4 (imageio-ffmpeg)")
+    a.add_argument("--fps", type=int, default=None, help="frames per second (default: the study's, or 25)")
+    a.add_argument(
+        "--every",
+        type=int,
+        default=None,
+        help="every K-th sample is a frame (default: the study's animation.every_s, or 0.2 s)",
     )
 
     b = sub.add_parser(
         "robustness",
-        help="run PD and GSTA on many random perturbed plants per scale of the model error and "
+        help="run a study's laws on many random perturbed plants per scale of the model error and "
         "write cases.csv, summary.json and robustness.png",
     )
-    b.add_argument("--out", required=True, help="output directory")
-    b.add_argument("--cases", type=int, required=True, help="random plants per scale")
+    b.add_argument("--out", required=True, help="output directory (the campaign's; with --rerun, read)")
+    b.add_argument(
+        "--study",
+        default=None,
+        help="a shipped study (eelume, the default; bluerov2-alpha), a study file, or a study "
+        "registered under the entry-point group uvms_osc.studies",
+    )
+    b.add_argument("--cases", type=int, default=None, help="random plants per scale (required)")
     b.add_argument(
         "--scales",
         type=float,
         nargs="+",
-        required=True,
-        help="scales of the model error (0: perfect model, 1: Table 1's ratios)",
+        default=None,
+        help="scales of the model error (0: perfect model, 1: the family's ratios; required)",
     )
-    b.add_argument("--laws", nargs="+", default=["pd", "gsta"], choices=("pd", "gsta"))
+    b.add_argument("--laws", nargs="+", default=None, help="law sets of the study (default: all)")
     b.add_argument(
         "--family",
         nargs="+",
-        default=["table1"],
-        help="plant families, applied in order: table1 (default), restoring, current, generic",
+        default=None,
+        help="plant families, applied in order: table1, restoring, current, generic (default: "
+        "table1 for the Eelume, generic for any other vehicle)",
     )
-    b.add_argument("--t-final", type=float, default=60.0, help="simulated time per run, s (default 60)")
-    b.add_argument("--dt", type=float, default=0.01, help="step, s (default 0.01)")
+    b.add_argument(
+        "--t-final", type=float, default=None, help="simulated time per run, s (default: the study's)"
+    )
+    b.add_argument("--dt", type=float, default=None, help="step, s (default: the study's)")
     b.add_argument("--seed", type=int, default=0, help="campaign seed (default 0)")
+    b.add_argument(
+        "--rerun",
+        nargs=3,
+        metavar=("SCALE", "CASE", "LAW"),
+        default=None,
+        help="run one row of the campaign in --out alone (from its campaign.json: the study and "
+        "the case's seed), save it in full under --out/runs/ and print the row",
+    )
     b.add_argument(
         "--scheduler",
         default="threads",
@@ -152,8 +177,38 @@ def _parser() -> argparse.ArgumentParser:
         default=None,
         help="also save this run in full under DIR/runs/ (repeatable)",
     )
+    b.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the campaign in --out: run only the rows its journal (rows.jsonl) lacks; "
+        "the settings must be the same",
+    )
+    b.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a key of the study file, e.g. --set run.rank_threshold=0.01 (repeatable)",
+    )
     b.add_argument("--no-progress", action="store_true", help="no progress bar")
     b.add_argument("--no-figures", action="store_true", help="skip robustness.png")
+
+    n = sub.add_parser(
+        "new-study",
+        help="write a complete, commented study file for a vehicle from its URDF (base station "
+        "keeping, an end-effector reach inside the workspace, a posture task; gains, thresholds "
+        "and dt derived from the model)",
+    )
+    n.add_argument("--urdf", required=True, help="the vehicle's URDF")
+    n.add_argument("--hydrodynamics", default=None, help="its hydrodynamics sidecar TOML (docs/urdf.md)")
+    n.add_argument(
+        "--end-effector", default=None, help="the frame to move (default: the deepest frame of the tree)"
+    )
+    n.add_argument("--base-link", default=None, help="the floating base, if not the URDF's root")
+    n.add_argument("--integrator", choices=("euler", "rk4", "euler_exp"), default="euler")
+    n.add_argument("--name", default=None, help="the study's name (default: the URDF robot's)")
+    n.add_argument("--out", required=True, help="the study file to write (study.toml)")
     _add_inspect(sub)
     return p
 
@@ -161,30 +216,10 @@ def _parser() -> argparse.ArgumentParser:
 SCENARIOS = ("eelume", "bluerov2-alpha")
 
 
-def _vehicle_of(res, choice: str) -> str:
-    if choice != "auto":
-        return choice
-    if res.metadata.get("vehicle") == "bluerov2_alpha" or res.xi.shape[1] == 11:
-        return "bluerov2-alpha"
-    return "eelume"
-
-
 def _animate(args) -> int:
-    from .animation import animate
-    from .simulation import SimulationResult
+    from .animation import animate_run
 
-    res = SimulationResult.load(args.run)
-    vehicle = _vehicle_of(res, args.vehicle)
-    dt = float(res.t[1] - res.t[0]) if res.t.size > 1 else 1.0
-    every = args.every or max(1, int(round(0.2 / dt)))
-    if vehicle == "bluerov2-alpha":
-        from .vehicles import bluerov2_alpha
-
-        n = animate(res, bluerov2_alpha.model(), args.out, fps=args.fps, every=every, base_box=BLUEROV2_BOX)
-    else:
-        from . import eelume
-
-        n = animate(res, eelume.model(), args.out, fps=args.fps, every=every)
+    n = animate_run(args.run, args.out, fps=args.fps, every=args.every)
     print(f"{args.out}: {n} frames")
     return 0
 
@@ -198,58 +233,98 @@ def _robustness(args) -> int:
     import os
 
     from ._metadata import git_commit, package_version
-    from .robustness import Study, plot, summarize
+    from .robustness import Study, plot, rerun, run_name, summarize
     from .simulation import _jsonable
 
+    if args.rerun is not None:
+        scale, case, law = float(args.rerun[0]), int(args.rerun[1]), args.rerun[2]
+        row, res = rerun(args.out, scale, case, law)
+        prefix = os.path.join(args.out, "runs", run_name(scale, case, law))
+        res.save(prefix)
+        print(json.dumps(_jsonable(row), indent=1))
+        print(f"saved the run to {prefix}.npz (uvms-osc animate {prefix}.npz --out RUN.gif)")
+        return 0
+    missing = [opt for opt, v in (("--cases", args.cases), ("--scales", args.scales)) if v is None]
+    if missing:
+        raise ValueError(f"{' and '.join(missing)}: required (except with --rerun)")
     keep = [(float(s), int(c), law) for s, c, law in args.keep] if args.keep else None
     study = Study(
-        laws=tuple(args.laws),
+        study=args.study,
+        laws=None if args.laws is None else tuple(args.laws),
         scales=tuple(args.scales),
         cases=args.cases,
         seed=args.seed,
         t_final=args.t_final,
         dt=args.dt,
-        families=tuple(args.family),
+        families=None if args.family is None else tuple(args.family),
         scheduler=args.scheduler,
         workers=args.workers,
         chunk_size=args.chunk_size,
         progress=not args.no_progress,
         keep_runs=keep,
+        overrides=list(args.overrides) or None,
     )
-    os.makedirs(args.out, exist_ok=True)
-    df = study.run()
-    df.to_csv(os.path.join(args.out, "cases.csv"), index=False)
+    df = study.run(out=args.out, resume=args.resume)
     n = len(df)
+    rank = study.rank_role
     summary = {
-        "description": "nominal-model task-priority OSC of the Eelume on random perturbed plants; "
-        "RMS errors over the samples where m_2 = 6; statistics over the runs whose status is ok",
+        "description": f"nominal-model task-priority OSC of study {study.spec.name!r} on random perturbed "
+        f"plants; RMS errors over the samples where the {rank} task has full rank ({study.rank_label}); "
+        "statistics over the runs whose status is ok",
+        "study": study.spec.name,
+        "rank_task": rank,
         "settings": study.settings(),
         "package_version": package_version(),
         "git_commit": git_commit(),
         "interrupted": study.interrupted,
         "n_runs": n,
         "wall_time_s": study.wall_time_s,
-        "runs_per_second": n / study.wall_time_s if study.wall_time_s else None,
+        "n_runs_this_session": study.n_ran,
+        "runs_per_second": study.n_ran / study.wall_time_s if study.wall_time_s else None,
         "fraction_not_ok": float((df["status"] != "ok").mean()) if n else None,
         "scales": summarize(df),
     }
     with open(os.path.join(args.out, "summary.json"), "w") as f:
         json.dump(_jsonable(summary), f, indent=2)
-    for (scale, case, law), res in study.runs.items():
-        res.save(os.path.join(args.out, "runs", f"scale{scale:g}_case{case}_{law}"))
     if not args.no_figures and n:
+        label = study.spec.vehicle.get("label") or study.spec.name
+        fams = ", ".join(f.name for f in study.families)
         plot(
             summary["scales"],
             os.path.join(args.out, "robustness.png"),
-            title=f"{args.cases} plants per scale, families {', '.join(args.family)}, "
-            f"{args.t_final:g} s, seed {args.seed}",
+            title=f"{label}: {args.cases} plants per scale, families {fams}, "
+            f"{study.t_final:g} s, seed {args.seed}",
+            rank_label=study.rank_label,
         )
     print(
-        f"{n} runs in {study.wall_time_s:.1f} s ({summary['runs_per_second'] or 0:.1f} runs/s), "
+        f"{n} runs ({study.n_ran} this session) in {study.wall_time_s:.1f} s "
+        f"({summary['runs_per_second'] or 0:.1f} runs/s), "
         f"{summary['fraction_not_ok'] or 0:.1%} not ok; wrote {args.out}"
         + (" (interrupted: partial table)" if study.interrupted else "")
     )
     return 130 if study.interrupted else 0
+
+
+def _new_study(args) -> int:
+    from .studies.new_study import new_study
+
+    r = new_study(
+        args.urdf,
+        args.out,
+        hydrodynamics=args.hydrodynamics,
+        end_effector=args.end_effector,
+        base_link=args.base_link,
+        integrator=args.integrator,
+        name=args.name,
+    )
+    what = "pose" if r["kind"] == "frame" else "position"
+    print(
+        f"{args.out}: study {r['name']!r}, end-effector {r['end_effector']!r} ({what}), "
+        f"reach {r['reach_offset']} m, dt {r['dt']:g} s, t_final {r['t_final']:g} s, "
+        f"{r['thrusters']} thrusters"
+    )
+    print(f"next: uvms-osc reproduce --study {args.out} --out DIR")
+    return 0
 
 
 def _add_inspect(sub) -> None:
@@ -281,6 +356,12 @@ def main(argv=None) -> int:
             print(f"uvms-osc: error: {exc}", file=sys.stderr)
             return 2
         return 0
+    if args.command == "new-study":
+        try:
+            return _new_study(args)
+        except (RuntimeError, ValueError, TypeError, KeyError, OSError) as exc:
+            print(f"uvms-osc: error: {exc}", file=sys.stderr)
+            return 2
     if args.command == "robustness":
         try:
             return _robustness(args)
