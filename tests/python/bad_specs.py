@@ -79,9 +79,18 @@ BAD_SPECS = [
     ("model-none", lambda d: None, E, "model", None),
     ("model-empty", lambda d: {}, E, "links", None),
     ("top-unknown-key", _set(["colour"], "red"), E, "model.colour", "unknown field"),
+    # found by the fuzzer (tests/python/fuzz): an empty key read "model.: unknown field"; a
+    # key that would not read as one path component is quoted
+    ("top-empty-key", _set([""], 1.0), E, 'model."": unknown field', None),
+    ("link-key-with-space", _set(["links", 1, "a b"], 1.0), E, 'links[1]."a b": unknown field', None),
+    ("damping-key-with-dot", _set(["links", 1, "damping", "C.d"], 1.0), E, 'links[1].damping."C.d"', None),
     ("gravity-short", _set(["gravity"], [0.0, 0.0]), E, "gravity", None),
     ("gravity-nan", _set(["gravity"], [0.0, 0.0, math.nan]), E, "gravity", None),
     ("gravity-string", _set(["gravity"], "down"), E, "gravity", None),
+    # found by the fuzzer (tests/python/fuzz): the reference converted numeric strings and
+    # booleans inside arrays with numpy, the core rejected them
+    ("gravity-string-entry", _set(["gravity"], [0.0, "0.0", 9.81]), E, "gravity", "number"),
+    ("com-bool-entry", _set(["links", 1, "com"], [0.0, True, 0.0]), E, "links[1].com", "number"),
     ("fluid-density-negative", _set(["fluid_density"], -1.0), E, "fluid_density", None),
     ("fluid-density-nan", _set(["fluid_density"], float("nan")), E, "fluid_density", None),
     ("fluid-density-string", _set(["fluid_density"], "water"), E, "fluid_density", None),
@@ -151,6 +160,10 @@ BAD_SPECS = [
     ("mass-nan", _set(["links", 3, "mass"], math.nan), E, "links[3].mass", "finite"),
     ("mass-string", _set(["links", 1, "mass"], "heavy"), E, "links[1].mass", None),
     ("mass-bool", _set(["links", 1, "mass"], True), E, "links[1].mass", None),
+    # found by the fuzzer (tests/python/fuzz): the reference took integers beyond 64 bits
+    # (TOML's range, and the core's), the core refused them
+    ("mass-int-too-large", _set(["links", 1, "mass"], 2**64), E, "links[1].mass", "out of range"),
+    ("gravity-int-too-large", _set(["gravity"], [0, 0, 2**63]), E, "gravity", "out of range"),
     ("mass-list", _set(["links", 1, "mass"], [1.0]), E, "links[1].mass", None),
     ("mass-missing", _delete(["links", 1, "mass"]), E, "links[1].mass", "missing"),
     ("com-short", _set(["links", 1, "com"], [0.0, 0.0]), E, "links[1].com", None),
@@ -345,6 +358,15 @@ BAD_SPECS = [
         "links[1].damping.quadratic",
         None,
     ),
+    # found by the fuzzer (tests/python/fuzz): the core builds a diagonal damping without
+    # "linear" (the reference says it is missing); listed in RUST_GAPS until the core is fixed
+    (
+        "damping-diagonal-linear-missing",
+        _delete(["links", 2, "damping", "linear"]),
+        E,
+        "links[2].damping.linear",
+        "missing",
+    ),
     (
         "damping-linear-short",
         _set(["links", 2, "damping", "linear"], [1.0] * 5),
@@ -362,6 +384,12 @@ BAD_SPECS = [
     # --- extra frames
     ("frames-not-list", _set(["frames"], 5), E, "frames", None),
     ("frames-string", _set(["frames"], "end_effector"), E, "frames", None),
+    # found by the fuzzer (tests/python/fuzz): the reference read a falsy non-list (0.0,
+    # False, "") as "no frames" (``spec.get("frames") or []``), the core rejected it
+    ("frames-zero", _set(["frames"], 0.0), E, "frames", None),
+    ("frames-empty-string", _set(["frames"], ""), E, "frames", None),
+    ("thrusters-false", _set(["thrusters"], False), E, "thrusters", None),
+    ("thrusters-empty-dict", _set(["thrusters"], {}), E, "thrusters", None),
     ("frame-link-unknown", _set(["frames", 1, "link"], "nope"), E, "frames[1].link", "unknown link"),
     ("frame-link-missing", _delete(["frames", 1, "link"]), E, "frames[1].link", "missing"),
     ("frame-name-duplicate-link", _set(["frames", 0, "name"], "link_2"), E, "frames[0].name", "duplicate"),
@@ -404,4 +432,6 @@ BAD_SPECS = [
 
 #: Entries the Rust core does not reject yet (a bug to fix in rust/spec.rs, not here):
 #: id -> what happens.
-RUST_GAPS: dict[str, str] = {}
+RUST_GAPS: dict[str, str] = {
+    "damping-diagonal-linear-missing": "the core builds a diagonal damping without linear (fuzzer)",
+}

@@ -28,6 +28,7 @@ and the parity tests only mean something if the two are written differently. It 
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import sys
@@ -168,7 +169,10 @@ def _check_keys(d: Any, allowed: set, path: str) -> None:
     for key in d:
         if key not in allowed:
             expected = ", ".join(sorted(allowed))
-            raise ModelError(f"{path}.{key}: unknown field (expected one of: {expected})")
+            # a key that would not read as one path component is quoted (as the core does)
+            odd = not isinstance(key, str) or key == "" or any(c.isspace() or c in '.[]:"' for c in key)
+            shown = json.dumps(key, ensure_ascii=False) if odd and isinstance(key, str) else key
+            raise ModelError(f"{path}.{shown}: unknown field (expected one of: {expected})")
 
 
 def _require(d: Mapping, key: str, path: str) -> Any:
@@ -177,16 +181,44 @@ def _require(d: Mapping, key: str, path: str) -> Any:
     return d[key]
 
 
+#: Integers of the schema are 64-bit (TOML's range, and the core's).
+_INT64 = (-(2**63), 2**63 - 1)
+
+
 def _number(value: Any, path: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise ModelError(f"{path}: expected a number, got {value!r}")
+    if isinstance(value, int) and not _INT64[0] <= value <= _INT64[1]:
+        raise ModelError(f"{path}: integer out of range")
     x = float(value)
     if not math.isfinite(x):
         raise ModelError(f"{path}: not finite ({x})")
     return x
 
 
+def _first_non_number(value: Any, path: str) -> tuple[str, str] | None:
+    """The first entry of a nested list that is not a number (a string or a bool that
+    ``np.array(..., dtype=float)`` would convert, an integer beyond 64 bits), as ``(its
+    path, what is wrong)``."""
+    if isinstance(value, np.ndarray):
+        return None if value.dtype.kind in "iuf" else (path, f"expected numbers, got dtype {value.dtype}")
+    if isinstance(value, (list, tuple)):
+        for i, v in enumerate(value):
+            bad = _first_non_number(v, f"{path}[{i}]")
+            if bad is not None:
+                return bad
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        return path, f"expected a number, got {value!r}"
+    if isinstance(value, int) and not _INT64[0] <= value <= _INT64[1]:
+        return path, "integer out of range"
+    return None
+
+
 def _array(value: Any, shape: tuple, path: str) -> np.ndarray:
+    bad = _first_non_number(value, path) if isinstance(value, (list, tuple, np.ndarray)) else None
+    if bad is not None:
+        raise ModelError(f"{bad[0]}: {bad[1]}")
     try:
         a = np.array(value, dtype=float)
     except (TypeError, ValueError):
@@ -196,6 +228,12 @@ def _array(value: Any, shape: tuple, path: str) -> np.ndarray:
     if not np.all(np.isfinite(a)):
         raise ModelError(f"{path}: not finite")
     return a
+
+
+def _get(d: Mapping, key: str, default: Any) -> Any:
+    """``d[key]``, or ``default`` when it is missing or None (as the core and TOML read it)."""
+    value = d.get(key)
+    return default if value is None else value
 
 
 def _optional_number(d: Mapping, key: str, path: str) -> float | None:
@@ -293,7 +331,7 @@ def _damping(value: Any, path: str) -> dict | None:
             elif x < 0.0:
                 raise ModelError(f"{path}.{key}: must be nonnegative, got {x}")
             out[key] = x
-        segments = value.get("segments", 10)
+        segments = _get(value, "segments", 10)
         if isinstance(segments, bool) or not isinstance(segments, (int, np.integer)) or segments < 1:
             raise ModelError(f"{path}.segments: expected a positive integer, got {segments!r}")
         out["segments"] = int(segments)
@@ -350,8 +388,8 @@ def _parse_links(links: Any) -> list[_Link]:
                 raise ModelError(f"{jpath}: missing (every link but the base has a joint)")
             _check_keys(joint, _JOINT_KEYS, jpath)
             axis = _unit(_require(joint, "axis", jpath), f"{jpath}.axis")
-            xyz = _array(joint.get("xyz", [0.0, 0.0, 0.0]), (3,), f"{jpath}.xyz")
-            rpy = _array(joint.get("rpy", [0.0, 0.0, 0.0]), (3,), f"{jpath}.rpy")
+            xyz = _array(_get(joint, "xyz", [0.0, 0.0, 0.0]), (3,), f"{jpath}.xyz")
+            rpy = _array(_get(joint, "rpy", [0.0, 0.0, 0.0]), (3,), f"{jpath}.rpy")
             effort = _optional_number(joint, "effort", jpath)
             if effort is not None and not effort > 0.0:
                 raise ModelError(f"{jpath}.effort: must be positive, got {effort}")
@@ -361,10 +399,10 @@ def _parse_links(links: Any) -> list[_Link]:
             raise ModelError(f"{path}.mass: must be positive, got {mass}")
         com = _array(_require(d, "com", path), (3,), f"{path}.com")
         inertia = _rotational_inertia(_require(d, "inertia", path), f"{path}.inertia")
-        volume = _number(d.get("volume", 0.0), f"{path}.volume")
+        volume = _number(_get(d, "volume", 0.0), f"{path}.volume")
         if volume < 0.0:
             raise ModelError(f"{path}.volume: must be nonnegative, got {volume}")
-        cob = _array(d.get("cob", [0.0, 0.0, 0.0]), (3,), f"{path}.cob")
+        cob = _array(_get(d, "cob", [0.0, 0.0, 0.0]), (3,), f"{path}.cob")
         M_A = _added_mass(d.get("added_mass"), f"{path}.added_mass")
         damping = _damping(d.get("damping"), f"{path}.damping")
         attached = _attached(d.get("attached"), f"{path}.attached")
@@ -409,8 +447,8 @@ class Model:
         _check_keys(spec, _TOP_KEYS, "model")
         if "links" not in spec:
             raise ModelError("links: missing")
-        self._gravity = _array(spec.get("gravity", [0.0, 0.0, 9.81]), (3,), "gravity")
-        self._rho = _number(spec.get("fluid_density", 1000.0), "fluid_density")
+        self._gravity = _array(_get(spec, "gravity", [0.0, 0.0, 9.81]), (3,), "gravity")
+        self._rho = _number(_get(spec, "fluid_density", 1000.0), "fluid_density")
         if self._rho < 0.0:
             raise ModelError(f"fluid_density: must be nonnegative, got {self._rho}")
 
@@ -433,7 +471,7 @@ class Model:
 
         # Extra frames; every link name and every frame name is a valid frame.
         self._frames: list[_Frame] = []
-        frames = spec.get("frames") or []
+        frames = _get(spec, "frames", [])
         if isinstance(frames, (str, bytes)) or not isinstance(frames, Sequence):
             raise ModelError("frames: expected a list")
         names = set(link_index)
@@ -446,14 +484,14 @@ class Model:
             link = _require(f, "link", path)
             if not isinstance(link, str) or link not in link_index:
                 raise ModelError(f"{path}.link: unknown link {link!r}")
-            xyz = _array(f.get("xyz", [0.0, 0.0, 0.0]), (3,), f"{path}.xyz")
-            rpy = _array(f.get("rpy", [0.0, 0.0, 0.0]), (3,), f"{path}.rpy")
+            xyz = _array(_get(f, "xyz", [0.0, 0.0, 0.0]), (3,), f"{path}.xyz")
+            rpy = _array(_get(f, "rpy", [0.0, 0.0, 0.0]), (3,), f"{path}.rpy")
             self._frames.append(_Frame(name, link_index[link], xyz, rpy, rpy_matrix(rpy)))
             names.add(name)
 
         # Thrusters (eelume.md, "Thrusters").
         self._thrusters: list[_Thruster] = []
-        thrusters = spec.get("thrusters") or []
+        thrusters = _get(spec, "thrusters", [])
         if isinstance(thrusters, (str, bytes)) or not isinstance(thrusters, Sequence):
             raise ModelError("thrusters: expected a list")
         for j, t in enumerate(thrusters):
@@ -464,7 +502,7 @@ class Model:
                 raise ModelError(f"{path}.link: unknown link {link!r}")
             if "name" in t:
                 _name(t["name"], f"{path}.name")
-            xyz = _array(t.get("xyz", [0.0, 0.0, 0.0]), (3,), f"{path}.xyz")
+            xyz = _array(_get(t, "xyz", [0.0, 0.0, 0.0]), (3,), f"{path}.xyz")
             direction = _unit(_require(t, "direction", path), f"{path}.direction")
             f_min = _optional_number(t, "f_min", path)
             f_max = _optional_number(t, "f_max", path)
@@ -498,7 +536,14 @@ class Model:
         else:  # pragma: no cover - Python 3.10
             import tomli as tomllib
         with open(path, "rb") as fh:
-            return cls(tomllib.load(fh))
+            data = fh.read()
+        try:
+            doc = tomllib.loads(data.decode("utf-8"))
+        except UnicodeDecodeError as e:
+            raise ModelError(f"toml: {os.fspath(path)}: not valid UTF-8 (at byte {e.start})") from None
+        except tomllib.TOMLDecodeError as e:
+            raise ModelError(f"toml: {e}") from None
+        return cls(doc)
 
     @classmethod
     def from_urdf(
@@ -651,6 +696,8 @@ class Model:
     # ----------------------------------------------------------------------------------
     @staticmethod
     def _vector(value: Any, n: int, name: str) -> np.ndarray:
+        if np.iscomplexobj(value):  # a cast to float64 would drop the imaginary part
+            raise ValueError(f"{name}: expected real numbers of shape ({n},), got a complex array")
         try:
             a = np.asarray(value, dtype=float)
         except (TypeError, ValueError):
