@@ -358,15 +358,6 @@ BAD_SPECS = [
         "links[1].damping.quadratic",
         None,
     ),
-    # found by the fuzzer (tests/python/fuzz): the core builds a diagonal damping without
-    # "linear" (the reference says it is missing); listed in RUST_GAPS until the core is fixed
-    (
-        "damping-diagonal-linear-missing",
-        _delete(["links", 2, "damping", "linear"]),
-        E,
-        "links[2].damping.linear",
-        "missing",
-    ),
     (
         "damping-linear-short",
         _set(["links", 2, "damping", "linear"], [1.0] * 5),
@@ -432,6 +423,4 @@ BAD_SPECS = [
 
 #: Entries the Rust core does not reject yet (a bug to fix in rust/spec.rs, not here):
 #: id -> what happens.
-RUST_GAPS: dict[str, str] = {
-    "damping-diagonal-linear-missing": "the core builds a diagonal damping without linear (fuzzer)",
-}
+RUST_GAPS: dict[str, str] = {}

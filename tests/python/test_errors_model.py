@@ -127,6 +127,24 @@ def test_none_is_a_missing_optional_field(backend, path):
     assert backend.from_dict(none).to_dict() == backend.from_dict(missing).to_dict()
 
 
+@pytest.mark.parametrize("key", ["linear", "quadratic"])
+def test_a_missing_diagonal_coefficient_list_is_zeros(backend, key):
+    """Found by the fuzzer: the core read a diagonal damping without ``linear`` as zeros while
+    the reference called it missing. Both now read it as zeros (api.md), and the damping force
+    is that of the explicit zeros."""
+    missing, zeros = valid_spec(), valid_spec()
+    damping = missing["links"][2]["damping"]
+    assert damping["kind"] == "diagonal" and any(v != 0 for v in damping[key])
+    del damping[key]
+    zeros["links"][2]["damping"][key] = [0.0] * 6
+    a, b = backend.from_dict(missing), backend.from_dict(zeros)
+    assert a.to_dict() == b.to_dict()
+    rng = np.random.default_rng(3)
+    xi = np.r_[rng.normal(size=3), 1.0, 0.0, 0.0, 0.0, rng.normal(size=a.nq - 7)]
+    zeta = rng.normal(size=a.nv)
+    assert np.array_equal(a.damping_forces(xi, zeta), b.damping_forces(xi, zeta))
+
+
 # ======================================================================================
 # The reference fills in the optional fields
 # ======================================================================================

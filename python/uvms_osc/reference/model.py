@@ -340,7 +340,8 @@ def _damping(value: Any, path: str) -> dict | None:
         _check_keys(value, {"kind", *_DIAGONAL_KEYS}, path)
         out = {"kind": kind}
         for key in _DIAGONAL_KEYS:
-            a = _array(_require(value, key, path), (6,), f"{path}.{key}")
+            # a missing coefficient list is zeros, as in the core (api.md)
+            a = _array(_get(value, key, [0.0] * 6), (6,), f"{path}.{key}")
             if np.any(a < 0.0):
                 raise ModelError(f"{path}.{key}: must be nonnegative")
             out[key] = a
