@@ -7,12 +7,18 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= out/study
+DIST   ?= dist
+# The wheel's platform tag: the oldest glibc whose symbols the extension uses. Built on this
+# Debian 12 host (glibc 2.36), Rust's std references GLIBC_2.34 symbols, so manylinux_2_34 is
+# the lowest tag `auditwheel` accepts; a wheel for older systems is built in a manylinux
+# container (or with maturin's --zig) and given a lower tag there.
+MANYLINUX ?= manylinux_2_34
 
 # Everything a wheel is built from: a change to any of these rebuilds the extension.
 SOURCES := $(shell find rust python -type f -not -path '*/__pycache__/*' -not -name '*.so') \
            Cargo.toml Cargo.lock pyproject.toml README.md
 
-.PHONY: venv install test test-rust test-python study bench lint develop clean
+.PHONY: venv install test test-rust test-python study bench lint docs wheel wheel-smoke develop clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -33,6 +39,10 @@ $(VENV)/.installed-test: $(SOURCES) | $(BIN)/python
 $(VENV)/.installed-lint: $(SOURCES) | $(BIN)/python
 	$(BIN)/python -m pip install --quiet ".[test,lint]"
 	touch $@ $(VENV)/.installed-test $(VENV)/.installed-core
+
+$(VENV)/.installed-docs: $(SOURCES) | $(BIN)/python
+	$(BIN)/python -m pip install --quiet ".[docs]"
+	touch $@ $(VENV)/.installed-core
 
 install: $(VENV)/.installed-test
 
@@ -60,13 +70,30 @@ lint: $(VENV)/.installed-lint
 	$(BIN)/ruff format --check python tests benches examples
 	$(BIN)/python -m mypy.stubtest uvms_osc._core
 
+# The documentation site (mkdocs.yml; docs/ is its docs_dir, the API pages come from the
+# docstrings through mkdocstrings). --strict: a broken link or reference fails the build.
+docs: $(VENV)/.installed-docs
+	$(BIN)/mkdocs build --strict --site-dir site
+
+# An abi3 manylinux wheel (maturin, release profile; `--auditwheel check` refuses a wheel
+# whose symbols do not fit the tag) and an sdist, both into $(DIST)/, then auditwheel's view.
+wheel: $(VENV)/.installed-lint
+	rm -rf $(DIST)
+	$(BIN)/maturin build --release --compatibility $(MANYLINUX) --auditwheel check --out $(DIST)
+	$(BIN)/maturin sdist --out $(DIST)
+	$(BIN)/auditwheel show $(DIST)/*.whl
+
+# The wheel in a fresh venv without Rust on PATH (the study and a smoke subset of the tests
+# from the installed package), and the sdist built into a wheel (.ci/wheel-smoke).
+wheel-smoke: wheel
+	bash .ci/wheel-smoke $(BIN)/python $(PYTHON)
+
 # Quick iteration: build the extension in place (editable) with maturin. Clears the stamps,
 # so the next `make test` or `make study` reinstalls from source.
 develop: $(VENV)/.installed-lint
-	$(BIN)/python -m pip install --quiet "maturin>=1.7,<2"
 	$(BIN)/maturin develop --release
 	rm -f $(VENV)/.installed-*
 
 clean:
-	rm -rf $(VENV) target out
+	rm -rf $(VENV) target out site $(DIST)
 	rm -f python/uvms_osc/_core*.so
