@@ -73,7 +73,7 @@ lint: $(VENV)/.installed-lint
 # The documentation site (mkdocs.yml; docs/ is its docs_dir, the API pages come from the
 # docstrings through mkdocstrings). --strict: a broken link or reference fails the build.
 docs: $(VENV)/.installed-docs
-	$(BIN)/mkdocs build --strict --site-dir site
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --site-dir site
 
 # An abi3 manylinux wheel (maturin, release profile; `--auditwheel check` refuses a wheel
 # whose symbols do not fit the tag) and an sdist, both into $(DIST)/, then auditwheel's view.

@@ -177,14 +177,14 @@ def min_jerk(u: float) -> tuple[float, float, float]:
 class MinJerkWaypoints:
     """Piecewise minimum-jerk pose trajectory through waypoints (see the module docstring).
 
+    Calling the object with a time ``t`` (s) returns a :class:`PoseReference`.
+
     Parameters
     ----------
     times : (K,) strictly increasing times, s.
     positions : (K, 3) inertial positions, m.
     attitudes : (K, 4) frame-to-inertial quaternions (scalar first), or (K, 3) roll-pitch-yaw
         angles with ``R = Rz(yaw) Ry(pitch) Rx(roll)``, rad; ``None`` keeps the identity.
-
-    Calling the object with a time ``t`` returns a :class:`PoseReference`.
     """
 
     def __init__(self, times, positions, attitudes=None):

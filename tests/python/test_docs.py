@@ -87,8 +87,8 @@ def python_blocks(path: Path) -> list[Block]:
 
 
 def documents() -> list[Path]:
-    """README.md and every docs/*.md (the pages of the documentation site)."""
-    return [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+    """README.md and every page of the documentation site (docs/**/*.md)."""
+    return [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
 
 
 def run_blocks(path: Path, blocks: list[Block], workdir: Path) -> None:
