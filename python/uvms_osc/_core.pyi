@@ -48,10 +48,14 @@ class Model:
     """
 
     @staticmethod
-    def from_dict(d: dict[str, Any]) -> Model: ...
+    def from_dict(d: dict[str, Any]) -> Model:
+        """Build from the schema dict of docs/api.md (SI units); a bad one raises
+        :class:`ModelError` naming the field path (``links[3].inertia: ...``)."""
     @staticmethod
-    def from_toml(path: str | PathLike[str]) -> Model: ...
-    def to_dict(self) -> dict[str, Any]: ...
+    def from_toml(path: str | PathLike[str]) -> Model:
+        """Build from a TOML file with the structure of the schema dict."""
+    def to_dict(self) -> dict[str, Any]:
+        """The schema dict; ``Model.from_dict(m.to_dict())`` rebuilds the same model."""
     def __reduce__(self) -> tuple[Any, tuple[dict[str, Any]]]: ...
     @classmethod
     def from_urdf(
@@ -64,39 +68,63 @@ class Model:
     def to_urdf(self, path: str | PathLike[str], hydrodynamics: str | PathLike[str] | None = None) -> None:
         """Write URDF plus hydrodynamics sidecar; ``from_urdf`` reads them back."""
     @property
-    def n_joints(self) -> int: ...
+    def n_joints(self) -> int:
+        """``n``, the number of revolute joints (links but the base)."""
     @property
-    def nq(self) -> int: ...
+    def nq(self) -> int:
+        """``7 + n``, the length of ``xi = [p (3, m); q (4, unit, scalar first); theta (n, rad)]``."""
     @property
-    def nv(self) -> int: ...
+    def nv(self) -> int:
+        """``6 + n``, the length of ``zeta = [v (3, m/s); omega (3, rad/s); theta_dot (n, rad/s)]``
+        and of ``tau``."""
     @property
-    def n_links(self) -> int: ...
+    def n_links(self) -> int:
+        """``n + 1``, the base and one link per joint."""
     @property
-    def link_names(self) -> list[str]: ...
+    def link_names(self) -> list[str]:
+        """The link names, parents before children; ``link_names[0]`` is the floating base."""
     @property
-    def frame_names(self) -> list[str]: ...
+    def frame_names(self) -> list[str]:
+        """Every name ``frame_pose`` and ``frame_jacobian`` accept: the links, then the named
+        frames of the schema."""
     @property
-    def n_thrusters(self) -> int: ...
-    def mass_matrix(self, xi: ArrayLike) -> NDArray[np.float64]: ...
-    def coriolis_forces(self, xi: ArrayLike, zeta: ArrayLike) -> NDArray[np.float64]: ...
-    def damping_forces(self, xi: ArrayLike, zeta: ArrayLike) -> NDArray[np.float64]: ...
-    def restoring_forces(self, xi: ArrayLike) -> NDArray[np.float64]: ...
+    def n_thrusters(self) -> int:
+        """The number of thrusters, the columns of ``thruster_matrix``."""
+    def mass_matrix(self, xi: ArrayLike) -> NDArray[np.float64]:
+        """``M(theta)``, rigid body plus added mass, (nv, nv), kg and kg m^2; ``xi`` (nq,)."""
+    def coriolis_forces(self, xi: ArrayLike, zeta: ArrayLike) -> NDArray[np.float64]:
+        """``C(theta, zeta) zeta``, rigid body plus added mass, (nv,), N and N m."""
+    def damping_forces(self, xi: ArrayLike, zeta: ArrayLike) -> NDArray[np.float64]:
+        """``D(theta, zeta) zeta``, linear, quadratic and crossflow damping, (nv,), N and N m."""
+    def restoring_forces(self, xi: ArrayLike) -> NDArray[np.float64]:
+        """``g(xi)``, gravity and buoyancy, (nv,), N and N m (base frame for the base)."""
     def bias_forces(
         self, xi: ArrayLike, zeta: ArrayLike, current: ArrayLike | None = None
     ) -> NDArray[np.float64]:
-        """``n``; ``current``: None, ``v_c`` (3,) or ``(v_c, a_c)`` (2, 3), inertial frame."""
+        """``n = C zeta + D zeta + g`` (eq. 6), (nv,), N and N m. ``current``: None (still
+        water), the current's velocity ``v_c`` (3,, m/s) or ``(v_c, a_c)`` (2, 3; m/s, m/s^2),
+        inertial frame."""
     def forward_dynamics(
         self, xi: ArrayLike, zeta: ArrayLike, tau: ArrayLike, current: ArrayLike | None = None
-    ) -> NDArray[np.float64]: ...
-    def inverse_dynamics(
-        self, xi: ArrayLike, zeta: ArrayLike, zeta_dot: ArrayLike
-    ) -> NDArray[np.float64]: ...
-    def configuration_rate(self, xi: ArrayLike, zeta: ArrayLike) -> NDArray[np.float64]: ...
-    def kinetic_energy(self, xi: ArrayLike, zeta: ArrayLike) -> float: ...
-    def frame_pose(self, xi: ArrayLike, frame: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
-    def frame_jacobian(self, xi: ArrayLike, frame: str) -> NDArray[np.float64]: ...
-    def frame_bias_acceleration(self, xi: ArrayLike, zeta: ArrayLike, frame: str) -> NDArray[np.float64]: ...
-    def thruster_matrix(self, xi: ArrayLike) -> NDArray[np.float64]: ...
+    ) -> NDArray[np.float64]:
+        """``zeta_dot = M^-1 (tau - n)``, (nv,), m/s^2 and rad/s^2; ``tau`` (nv,), N and N m;
+        ``current`` as for :meth:`bias_forces`."""
+    def inverse_dynamics(self, xi: ArrayLike, zeta: ArrayLike, zeta_dot: ArrayLike) -> NDArray[np.float64]:
+        """``tau = M zeta_dot + n``, (nv,), N and N m."""
+    def configuration_rate(self, xi: ArrayLike, zeta: ArrayLike) -> NDArray[np.float64]:
+        """``xi_dot = J_xi(q) zeta`` (eqs. 1a, 2), (nq,)."""
+    def kinetic_energy(self, xi: ArrayLike, zeta: ArrayLike) -> float:
+        """``1/2 zeta^T M zeta``, J (added mass included)."""
+    def frame_pose(self, xi: ArrayLike, frame: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Inertial position (3,, m) and scalar-first unit quaternion (4,, frame to inertial)
+        of ``frame`` (a name of :attr:`frame_names`)."""
+    def frame_jacobian(self, xi: ArrayLike, frame: str) -> NDArray[np.float64]:
+        """(6, nv): maps ``zeta`` to ``[p_dot^I; w^I]`` (m/s, rad/s) of the frame origin."""
+    def frame_bias_acceleration(self, xi: ArrayLike, zeta: ArrayLike, frame: str) -> NDArray[np.float64]:
+        """(6,): ``J_dot zeta``, the frame's classical ``[p_ddot^I; w_dot^I]`` (m/s^2, rad/s^2)
+        at ``zeta_dot = 0``."""
+    def thruster_matrix(self, xi: ArrayLike) -> NDArray[np.float64]:
+        """``B(xi)``, (nv, n_thrusters), with ``tau = B u`` for thrusts ``u`` in N."""
     def actuation_matrix(self, xi: ArrayLike) -> NDArray[np.float64]:
         """``A(xi) = [B(xi), S^T]``, (nv, n_thrusters + n_joints): ``tau = A u``."""
     @property
@@ -106,7 +134,8 @@ class Model:
     def actuator_time_constants(self) -> NDArray[np.float64]:
         """First-order lag per actuator (s); 0 is none (joint motors)."""
     @property
-    def n_actuators(self) -> int: ...
+    def n_actuators(self) -> int:
+        """``n_thrusters + n_joints``, the length of ``u`` in ``tau = A u``."""
     def step(
         self,
         xi: ArrayLike,
@@ -115,7 +144,10 @@ class Model:
         dt: float,
         integrator: str = "euler",
         current: ArrayLike | None = None,
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """One step of ``dt`` seconds under constant ``tau`` (nv,): the new ``(xi, zeta)``.
+        ``integrator``: ``"euler"`` (the paper's ODE1), ``"euler_exp"`` or ``"rk4"``;
+        ``current`` as for :meth:`bias_forces`, held over the step."""
 
 @final
 class TaskPriorityController:
@@ -135,13 +167,18 @@ class TaskPriorityController:
     ) -> Self: ...
     def __reduce__(self) -> tuple[Any, tuple[Model, list[Any], list[float], str, list[float]]]: ...
     @property
-    def tasks(self) -> list[Any]: ...
+    def tasks(self) -> list[Any]:
+        """The tasks, highest priority first."""
     @property
-    def model_estimate(self) -> Model: ...
+    def model_estimate(self) -> Model:
+        """The model the controller believes (eqs. 9-18 are evaluated on it)."""
     @property
-    def model(self) -> Model: ...
+    def model(self) -> Model:
+        """The same as :attr:`model_estimate`."""
     @property
-    def rank_thresholds(self) -> list[float]: ...
+    def rank_thresholds(self) -> list[float]:
+        """``eps_i`` per task: eigenvalues of ``Phi_i = J_i M^-1 N_i J_i^T`` (1/kg or
+        1/(kg m^2)) at or below it are uncontrollable directions."""
     @property
     def rank_transition(self) -> str:
         """``"hard"`` (the paper's threshold) or ``"smooth"``."""
@@ -149,7 +186,8 @@ class TaskPriorityController:
     def transition_widths(self) -> list[float]:
         """Per task, the smooth blend runs from ``eps_i`` to ``eps_i (1 + width_i)``."""
     @property
-    def dims(self) -> list[int]: ...
+    def dims(self) -> list[int]:
+        """``d_i``, the dimension of each task."""
     def compute(
         self, xi: ArrayLike, zeta: ArrayLike, accelerations: Sequence[ArrayLike]
     ) -> CoreControlOutput:
@@ -164,13 +202,19 @@ class ControlFactors:
     ``CoreControlOutput``; each method converts one of its fields. Not constructible from
     Python."""
 
-    def task_torques(self) -> list[NDArray[np.float64]]: ...
+    def task_torques(self) -> list[NDArray[np.float64]]:
+        """``tau_i`` (eq. 17), one (nv,) array per task, N and N m."""
     def projectors(self) -> list[NDArray[np.float64]]:
         """``N_i`` (eq. 9), formed from the factors."""
-    def task_inertias(self) -> list[NDArray[np.float64]]: ...
-    def controllable_bases(self) -> list[NDArray[np.float64]]: ...
-    def eigenvalues(self) -> list[NDArray[np.float64]]: ...
-    def transition_weights(self) -> list[NDArray[np.float64]]: ...
+    def task_inertias(self) -> list[NDArray[np.float64]]:
+        """``Lambda_i`` (eq. 11), one (d_i, d_i) array per task."""
+    def controllable_bases(self) -> list[NDArray[np.float64]]:
+        """The first ``m_i`` eigenvectors of ``Phi_i``, one (d_i, m_i) array per task."""
+    def eigenvalues(self) -> list[NDArray[np.float64]]:
+        """All eigenvalues of ``Phi_i``, decreasing, one (d_i,) array per task."""
+    def transition_weights(self) -> list[NDArray[np.float64]]:
+        """The weight in [0, 1] of each controllable direction in ``Lambda_i``, one (m_i,)
+        array per task (all 1 with the hard threshold)."""
 
 @final
 class ThrusterAllocator:
@@ -182,17 +226,26 @@ class ThrusterAllocator:
         cls, model: Any, weights: float | ArrayLike | None = None, regularization: float = 0.0
     ) -> Self: ...
     def __reduce__(self) -> tuple[Any, tuple[Model, list[float], float]]: ...
-    def allocate(self, xi: ArrayLike, tau: ArrayLike) -> Allocation: ...
+    def allocate(self, xi: ArrayLike, tau: ArrayLike) -> Allocation:
+        """Allocate ``tau`` (nv,, N and N m) at ``xi`` (nq,): an
+        :class:`~uvms_osc.actuators.Allocation` with the commands ``u`` (within the limits),
+        the realized ``A u``, the residual, which actuators saturated, the cost and the
+        solver's iterations."""
     @property
-    def model(self) -> Model: ...
+    def model(self) -> Model:
+        """The model whose ``actuation_matrix`` and limits are used."""
     @property
-    def weights(self) -> NDArray[np.float64]: ...
+    def weights(self) -> NDArray[np.float64]:
+        """``W``'s diagonal, (nv,): the weight of each generalized-force residual."""
     @property
-    def regularization(self) -> float: ...
+    def regularization(self) -> float:
+        """The weight of ``||u||^2`` in the objective, against the residual's (0: none)."""
     @property
-    def limits(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
+    def limits(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(lower, upper)``, each (n_actuators,): N for thrusters, N m for joints."""
     @property
-    def n_actuators(self) -> int: ...
+    def n_actuators(self) -> int:
+        """The length of ``u``: thrusters, then joint motors."""
 
 @final
 class Simulator:
@@ -217,22 +270,32 @@ class Simulator:
         """``current``: None, a constant velocity (3,), a dict ``{"kind": "constant" |
         "sinusoid", ...}`` or an object with ``native_spec()`` (``uvms_osc.currents``).
         ``allocator``: real actuators between the controller and the plant."""
-    def step(self) -> bool: ...
-    def run(self, n_steps: int | None = None) -> int: ...
-    def reset(self) -> None: ...
+    def step(self) -> bool:
+        """One closed-loop step of ``dt``; False once the run is over."""
+    def run(self, n_steps: int | None = None) -> int:
+        """Up to ``n_steps`` steps (all remaining if None), the GIL released; the steps taken."""
+    def reset(self) -> None:
+        """Back to the initial state, laws reset; the recording restarts at row 0."""
     @property
-    def k(self) -> int: ...
+    def k(self) -> int:
+        """The steps taken so far."""
     @property
-    def n_steps(self) -> int: ...
+    def n_steps(self) -> int:
+        """The steps of the whole run, ``round(t_final / dt)``."""
     @property
-    def t(self) -> float: ...
+    def t(self) -> float:
+        """The current time, ``k dt``, s."""
     @property
-    def xi(self) -> NDArray[np.float64]: ...
+    def xi(self) -> NDArray[np.float64]:
+        """The plant's configuration now, (nq,)."""
     @property
-    def zeta(self) -> NDArray[np.float64]: ...
+    def zeta(self) -> NDArray[np.float64]:
+        """The plant's velocity now, (nv,)."""
     @property
-    def status(self) -> str: ...
-    def result(self) -> SimulationResult: ...
+    def status(self) -> str:
+        """``"ok"``, or why the run stopped (e.g. ``"non-finite control force at t=38.75"``)."""
+    def result(self) -> SimulationResult:
+        """The recording so far as a :class:`~uvms_osc.simulation.SimulationResult`."""
 
 def run_batch(simulators: Sequence[Simulator], threads: int | None = None) -> dict[str, Any]:
     """Run every simulator to its horizon on ``threads`` threads (None: all cores; else a
@@ -253,7 +316,8 @@ class LoopEvaluator:
         references: Sequence[Any],
         row: NDArray[np.float64],
         columns: Sequence[tuple[int, int, int, int, int]],
-    ) -> Self: ...
+    ) -> Self:
+        """Bind ``tasks`` and ``references`` on ``model`` to the recording ``row``."""
     @property
     def native(self) -> list[bool]:
         """Per task, whether ``evaluate`` fills its columns."""
@@ -277,7 +341,8 @@ class PDKernel:
         offsets: tuple[int, int, int, int],
         kp: Sequence[float],
         kd: Sequence[float],
-    ) -> Self: ...
+    ) -> Self:
+        """Bind the stacked gains to the blocks of ``row``."""
     def command(self) -> None:
         """``a = x_ddot_d - kd e_dot - kp e`` into the row (the native Simulator's PD)."""
 
@@ -300,7 +365,8 @@ class GSTAKernel:
         eps: Sequence[float],
         tasks: Sequence[int],
         dims: Sequence[int],
-    ) -> Self: ...
+    ) -> Self:
+        """Bind the stacked gains and state to the blocks of ``row`` and to ``v_dot``."""
     def command(self) -> None:
         """``sigma``, ``a`` into the row and ``v_dot`` into its array (the native
         Simulator's GSTA command)."""
