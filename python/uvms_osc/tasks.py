@@ -138,32 +138,41 @@ class FrameTask(_FrameKinematics):
         self.name = frame
 
     def jacobian(self, model, xi):
+        """``J_i(xi)``, (6, nv): ``zeta`` to the frame's ``[p_dot^I; w^I]`` (m/s, rad/s)."""
         return self._jacobian6(model, xi)
 
     def bias_acceleration(self, model, xi, zeta):
+        """``J_dot_i zeta``, (6,): ``[p_ddot^I; w_dot^I]`` at ``zeta_dot = 0`` (m/s^2, rad/s^2)."""
         return np.asarray(model.frame_bias_acceleration(xi, zeta, self.frame), dtype=float)
 
     def velocity(self, model, xi, zeta):
+        """``[p_dot^I; w^I]`` of the frame, (6,), m/s and rad/s."""
         return self._jacobian6(model, xi) @ zeta
 
     def value(self, model, xi):
+        """``[p; q]``, (7,): inertial position (m) and scalar-first unit quaternion."""
         p, q = self._pose6(model, xi)
         return np.concatenate((p, q))
 
     def reference_value(self, reference):
+        """``[p_d; q_d]`` of a :class:`~uvms_osc.trajectories.PoseReference`, (7,)."""
         return np.concatenate((reference.position, reference.quaternion))
 
     def error(self, model, xi, reference):
+        """``[p - p_d; vec(q ⊗ q_d*)]``, (6,): m, and the error quaternion's vector part."""
         p, q = self._pose6(model, xi)
         return np.concatenate((p - reference.position, quat.attitude_error(q, reference.quaternion)))
 
     def error_rate(self, model, xi, zeta, reference):
+        """``[p_dot - p_dot_d; w^I - w_d^I]``, (6,), m/s and rad/s."""
         return self.velocity(model, xi, zeta) - reference.twist
 
     def reference_acceleration(self, reference):
+        """``[p_ddot_d; w_dot_d^I]``, (6,), m/s^2 and rad/s^2."""
         return reference.twist_rate
 
     def native_spec(self):
+        """``{"kind": "frame", "frame": name}``, or None for a subclass (see :meth:`Task.native_spec`)."""
         return {"kind": "frame", "frame": self.frame} if mirrored(self, FrameTask) else None
 
     def __repr__(self):
@@ -184,30 +193,39 @@ class PositionTask(_FrameKinematics):
         self.name = f"{frame}_position"
 
     def jacobian(self, model, xi):
+        """The position rows of the frame's Jacobian, (3, nv)."""
         return self._jacobian6(model, xi)[:3]
 
     def bias_acceleration(self, model, xi, zeta):
+        """``J_dot_i zeta``, (3,): ``p_ddot^I`` at ``zeta_dot = 0``, m/s^2."""
         return np.asarray(model.frame_bias_acceleration(xi, zeta, self.frame), dtype=float)[:3]
 
     def velocity(self, model, xi, zeta):
+        """``p_dot^I`` of the frame, (3,), m/s."""
         return self._jacobian6(model, xi)[:3] @ zeta
 
     def value(self, model, xi):
+        """The frame's inertial position, (3,), m."""
         return self._pose6(model, xi)[0].copy()
 
     def reference_value(self, reference):
+        """The reference's ``position``, (3,), m."""
         return np.asarray(reference.position, dtype=float)
 
     def error(self, model, xi, reference):
+        """``p - p_d``, (3,), m."""
         return self._pose6(model, xi)[0] - reference.position
 
     def error_rate(self, model, xi, zeta, reference):
+        """``p_dot - p_dot_d``, (3,), m/s."""
         return self.velocity(model, xi, zeta) - reference.velocity
 
     def reference_acceleration(self, reference):
+        """The reference's ``acceleration``, (3,), m/s^2."""
         return np.asarray(reference.acceleration, dtype=float)
 
     def native_spec(self):
+        """``{"kind": "position", "frame": name}``, or None for a subclass (see :meth:`Task.native_spec`)."""
         return {"kind": "position", "frame": self.frame} if mirrored(self, PositionTask) else None
 
     def __repr__(self):
@@ -227,6 +245,7 @@ class JointTask(Task):
         self.dim = 0 if n_joints is None else int(n_joints)
 
     def bind(self, model):
+        """Size the task to ``model.n_joints``; a task sized for another count is a ValueError."""
         n = int(model.n_joints)
         if self.dim not in (0, n):
             raise ValueError(f"JointTask: sized for {self.dim} joints, model has {n}")
@@ -237,33 +256,42 @@ class JointTask(Task):
         return xi.shape[0] - 7
 
     def jacobian(self, model, xi):
+        """``[0_{n x 6} I_n]``, (n, nv)."""
         n = self._n(xi)
         J = np.zeros((n, 6 + n))
         J[:, 6:] = np.eye(n)
         return J
 
     def bias_acceleration(self, model, xi, zeta):
+        """Zeros, (n,): the joint task's Jacobian is constant."""
         return np.zeros(self._n(xi))
 
     def velocity(self, model, xi, zeta):
+        """``theta_dot``, (n,), rad/s."""
         return np.array(zeta[6:], dtype=float)
 
     def value(self, model, xi):
+        """``theta``, (n,), rad."""
         return np.array(xi[7:], dtype=float)
 
     def reference_value(self, reference):
+        """The reference's ``theta``, (n,), rad."""
         return np.asarray(reference.theta, dtype=float)
 
     def error(self, model, xi, reference):
+        """``theta - theta_d``, (n,), rad."""
         return xi[7:] - reference.theta
 
     def error_rate(self, model, xi, zeta, reference):
+        """``theta_dot - theta_dot_d``, (n,), rad/s."""
         return zeta[6:] - reference.theta_dot
 
     def reference_acceleration(self, reference):
+        """The reference's ``theta_ddot``, (n,), rad/s^2."""
         return np.asarray(reference.theta_ddot, dtype=float)
 
     def native_spec(self):
+        """``{"kind": "joint"}``, or None for a subclass (see :meth:`Task.native_spec`)."""
         return {"kind": "joint"} if mirrored(self, JointTask) else None
 
     def __repr__(self):

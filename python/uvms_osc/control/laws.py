@@ -62,12 +62,29 @@ class TaskLaw:
     """
 
     def reset(self) -> None:
+        """Return to the initial state (the simulation calls it before a run)."""
         pass
 
     def command(self, t: float, error, error_rate, x_ddot_d) -> np.ndarray:
+        """The desired task acceleration ``a_i``, (dim,).
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        error, error_rate : (dim,) arrays
+            ``x_tilde_i`` and ``x_tilde_dot_i`` in the task's units (m, rad; m/s, rad/s).
+        x_ddot_d : (dim,) array
+            The reference's feedforward acceleration ``x_ddot_i^d``.
+        """
         raise NotImplementedError
 
     def advance(self, dt: float, controllable_basis=None, weights=None) -> None:
+        """Move the internal state one step of ``dt`` seconds (the default has none).
+
+        ``controllable_basis``: (dim, m_i) orthonormal columns, the directions the controller can
+        act on (None: all); ``weights``: (m_i,) in [0, 1], their smooth-transition weights.
+        """
         pass
 
     def parameters(self) -> dict:
@@ -109,11 +126,13 @@ class PD(TaskLaw):
         self.kd = _diag_gain(kd, "kd")
 
     def command(self, t, error, error_rate, x_ddot_d):
+        """``a = x_ddot_d - kd x_tilde_dot - kp x_tilde`` (eq. 23), (dim,)."""
         _check_size(self.kp, len(error), "kp")
         _check_size(self.kd, len(error), "kd")
         return x_ddot_d - self.kd * error_rate - self.kp * error
 
     def parameters(self):
+        """``{"law": "PD", "kp": [...], "kd": [...]}`` (gains per coordinate, 1/s^2 and 1/s)."""
         return {"law": "PD", "kp": np.atleast_1d(self.kp).tolist(), "kd": np.atleast_1d(self.kd).tolist()}
 
     def native_spec(self):
@@ -161,6 +180,7 @@ class GSTA(TaskLaw):
         self.reset()
 
     def reset(self):
+        """Back to ``v = v0`` (None: zeros on the first command); clears ``sigma``, ``v_dot``."""
         self.v = None if self._v0 is None else self._v0.copy()
         self.sigma = None
         self.v_dot = None
@@ -179,12 +199,19 @@ class GSTA(TaskLaw):
             _check_size(g, dim, name)
 
     def phi1(self, s):
+        """``phi1(s) = [s]^(1/2) + L s`` (eq. 25), elementwise."""
         return sig(s, self.eps) + self.L * s
 
     def phi2(self, s):
+        """``phi2(s) = 1/2 sgn(s) + 3/2 L [s]^(1/2) + L^2 s`` (eq. 25), elementwise."""
         return 0.5 * sgn(s, self.eps) + 1.5 * self.L * sig(s, self.eps) + self.L * self.L * s
 
     def command(self, t, error, error_rate, x_ddot_d):
+        """``a = -A phi1(sigma) + v + x_ddot_d - Omega x_tilde_dot`` (eqs. 26, 28), (dim,).
+
+        Also sets :attr:`sigma` and :attr:`v_dot` (``-B phi2(sigma)``); arguments as for
+        :meth:`TaskLaw.command`.
+        """
         error = np.asarray(error, dtype=float)
         error_rate = np.asarray(error_rate, dtype=float)
         self._ensure_state(error.size)
@@ -200,6 +227,10 @@ class GSTA(TaskLaw):
         return -self.A * phi1 + self.v + x_ddot_r  # (28)
 
     def advance(self, dt, controllable_basis=None, weights=None):
+        """``v += dt U diag(w) U^T v_dot`` over the controllable basis ``U`` (dim, m_i) and its
+        weights ``w`` (m_i,); ``v`` is frozen in the other directions (the windup rule above).
+        ``controllable_basis=None`` integrates every direction. Call after :meth:`command`.
+        """
         if self.v_dot is None:
             raise RuntimeError("GSTA.advance called before command")
         if controllable_basis is None:
@@ -229,6 +260,7 @@ class GSTA(TaskLaw):
         return V[:, w > 0.5]
 
     def parameters(self):
+        """The gains per coordinate, ``eps`` and the windup rule, JSON-friendly."""
         return {
             "law": "GSTA",
             "A": np.atleast_1d(self.A).tolist(),

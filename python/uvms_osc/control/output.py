@@ -45,6 +45,7 @@ class ControlOutput:
 
     @property
     def n_tasks(self) -> int:
+        """The number of tasks."""
         return len(self.task_torques)
 
     def projected_torques(self) -> list:
@@ -65,30 +66,37 @@ class CoreControlOutput(ControlOutput):
 
     @cached_property
     def task_torques(self) -> list:  # type: ignore[override]
+        """``tau_i`` (eq. 17), one (nv,) array per task, converted on first read."""
         return self._factors.task_torques()
 
     @cached_property
     def projectors(self) -> list:  # type: ignore[override]
+        """``N_i`` (eq. 9), one (nv, nv) array per task, formed on first read."""
         return self._factors.projectors()
 
     @cached_property
     def task_inertias(self) -> list:  # type: ignore[override]
+        """``Lambda_i`` (eq. 11), one (dim_i, dim_i) array per task."""
         return self._factors.task_inertias()
 
     @cached_property
     def controllable_bases(self) -> list:  # type: ignore[override]
+        """The kept eigenvectors of ``Phi_i``, one (dim_i, m_i) array per task."""
         return self._factors.controllable_bases()
 
     @cached_property
     def eigenvalues(self) -> list:  # type: ignore[override]
+        """All eigenvalues of ``Phi_i``, decreasing, one (dim_i,) array per task."""
         return self._factors.eigenvalues()
 
     @cached_property
     def transition_weights(self) -> list:  # type: ignore[override]
+        """The weight in (0, 1] of each kept direction, one (m_i,) array per task."""
         return self._factors.transition_weights()
 
     @property
     def n_tasks(self) -> int:
+        """The number of tasks (from ``ranks``, so no factor is converted)."""
         return len(self.ranks)
 
     def __reduce__(self):
