@@ -73,9 +73,13 @@ class ActuatorLag:
         self.reset()
 
     def reset(self) -> None:
+        """Back to rest: ``u = 0`` clipped into the limits, (n_actuators,)."""
         self.u = np.minimum(np.maximum(np.zeros(self.gain.size), self.lower), self.upper)
 
     def update(self, command) -> np.ndarray:
+        """One step: the actuator outputs ``u`` (n_actuators,; N for thrusters, N m for joints)
+        after a step under ``command`` (n_actuators,), clipped to the limits.
+        """
         command = np.asarray(command, dtype=float)
         u = np.where(self.gain == 1.0, command, self.u + self.gain * (command - self.u))
         self.u = np.minimum(np.maximum(u, self.lower), self.upper)

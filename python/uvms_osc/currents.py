@@ -36,9 +36,11 @@ class ConstantCurrent:
         self.velocity = _vec3(velocity, "velocity")
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(v_c, a_c)`` at time ``t`` (s): the velocity (3,, m/s) and zero acceleration (3,)."""
         return self.velocity.copy(), np.zeros(3)
 
     def native_spec(self) -> dict:
+        """``{"kind": "constant", "velocity": [x, y, z]}`` (m/s, inertial), for the native loop."""
         return {"kind": "constant", "velocity": self.velocity.tolist()}
 
     def __repr__(self) -> str:
@@ -61,11 +63,13 @@ class SinusoidalCurrent:
             raise ValueError(f"phase: expected a finite number, got {phase!r}")
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(v_c(t), a_c(t))`` at time ``t`` (s): (3,) m/s and (3,) m/s^2, inertial frame."""
         w = 2.0 * math.pi / self.period
         s, c = math.sin(w * t + self.phase), math.cos(w * t + self.phase)
         return self.mean + self.amplitude * s, self.amplitude * (w * c)
 
     def native_spec(self) -> dict:
+        """``{"kind": "sinusoid", "mean", "amplitude", "period", "phase"}`` (m/s, s, rad)."""
         return {
             "kind": "sinusoid",
             "mean": self.mean.tolist(),

@@ -219,9 +219,11 @@ class MinJerkWaypoints:
         ).reshape(-1, 3)
 
     def __call__(self, t: float) -> PoseReference:
+        """The same as :meth:`evaluate`."""
         return self.evaluate(t)
 
     def evaluate(self, t: float) -> PoseReference:
+        """The :class:`PoseReference` at time ``t`` (s); at rest outside the waypoints' span."""
         times = self.times
         if t <= times[0] or times.size == 1:
             return self._rest(0)

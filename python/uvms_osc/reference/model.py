@@ -555,34 +555,42 @@ class Model:
     # ----------------------------------------------------------------------------------
     @property
     def n_joints(self) -> int:
+        """``n``, the number of revolute joints (links but the base)."""
         return len(self._links) - 1
 
     @property
     def nq(self) -> int:
+        """``7 + n``, the length of ``xi = [p (3, m); q (4, unit, scalar first); theta (n, rad)]``."""
         return 7 + self.n_joints
 
     @property
     def nv(self) -> int:
+        """``6 + n``, the length of ``zeta`` (``v``, ``omega`` in the base frame, ``theta_dot``), ``tau``."""
         return 6 + self.n_joints
 
     @property
     def link_names(self) -> list[str]:
+        """The link names, parents before children; ``link_names[0]`` is the floating base."""
         return [link.name for link in self._links]
 
     @property
     def frame_names(self) -> list[str]:
+        """Every name ``frame_pose`` accepts: the links, then the named frames."""
         return self.link_names + [f.name for f in self._frames]
 
     @property
     def n_thrusters(self) -> int:
+        """The number of thrusters, the columns of ``thruster_matrix``."""
         return len(self._thrusters)
 
     @property
     def gravity(self) -> np.ndarray:
+        """The gravity vector, (3,), m/s^2, inertial frame (NED: z down)."""
         return self._gravity.copy()
 
     @property
     def fluid_density(self) -> float:
+        """The fluid density ``rho``, kg/m^3."""
         return self._rho
 
     # ----------------------------------------------------------------------------------
@@ -973,6 +981,7 @@ class Model:
 
     @property
     def n_actuators(self) -> int:
+        """``n_thrusters + n_joints``, the length of ``u`` in ``tau = A u``."""
         return self.n_thrusters + self.n_joints
 
     @property

@@ -92,16 +92,19 @@ def motion_transform(R_AB: np.ndarray, p_AB: np.ndarray) -> np.ndarray:
 # Rotation matrices
 # --------------------------------------------------------------------------------------
 def rot_x(a: float) -> np.ndarray:
+    """The rotation by ``a`` rad about x, (3, 3)."""
     c, s = np.cos(a), np.sin(a)
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 
 
 def rot_y(a: float) -> np.ndarray:
+    """The rotation by ``a`` rad about y, (3, 3)."""
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
 def rot_z(a: float) -> np.ndarray:
+    """The rotation by ``a`` rad about z, (3, 3)."""
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
