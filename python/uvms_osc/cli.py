@@ -235,6 +235,7 @@ def _robustness(args) -> int:
 
 
 def main(argv=None) -> int:
+    """The ``uvms-osc`` command (``reproduce``, ``robustness``, ``animate``); returns the exit status."""
     args = _parser().parse_args(argv)
     if args.command == "animate":
         try:

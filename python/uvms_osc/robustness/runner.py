@@ -270,6 +270,7 @@ class Study:
     # ------------------------------------------------------------------------ the work
     @property
     def n_runs(self) -> int:
+        """The rows of the table: ``len(scales) * cases * len(laws)``."""
         return len(self.scales) * self.cases * len(self.laws)
 
     def context(self) -> dict:

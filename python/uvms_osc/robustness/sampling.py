@@ -96,6 +96,9 @@ class Table1:
     name: ClassVar[str] = "table1"
 
     def apply(self, sample: PlantSample, rng: np.random.Generator, scale: float) -> None:
+        """Perturb ``sample`` in place at ``scale`` (0: unchanged), drawing from ``rng`` (this
+        family's own stream of the case), and record the drawn factors in ``sample.factors``.
+        """
         links = sample.spec["links"]
         names = [link["name"] for link in links]
         if tuple(names) != eelume.LINK_NAMES:
@@ -128,6 +131,9 @@ class Restoring:
     name: ClassVar[str] = "restoring"
 
     def apply(self, sample: PlantSample, rng: np.random.Generator, scale: float) -> None:
+        """Perturb ``sample`` in place at ``scale`` (0: unchanged), drawing from ``rng`` (this
+        family's own stream of the case), and record the drawn factors in ``sample.factors``.
+        """
         for link in sample.spec["links"]:
             u_v, u_x, u_z = rng.uniform(-1.0, 1.0, size=3)
             f_v = 1.0 + self.volume_fraction * scale * u_v
@@ -150,6 +156,9 @@ class Current:
     name: ClassVar[str] = "current"
 
     def apply(self, sample: PlantSample, rng: np.random.Generator, scale: float) -> None:
+        """Perturb ``sample`` in place at ``scale`` (0: unchanged), drawing from ``rng`` (this
+        family's own stream of the case), and record the drawn factors in ``sample.factors``.
+        """
         u, psi = rng.uniform(0.0, 1.0), rng.uniform(0.0, 2.0 * np.pi)
         speed = self.max_speed * scale * u
         v_c = [speed * float(np.cos(psi)), speed * float(np.sin(psi)), 0.0]
@@ -178,6 +187,9 @@ class SpecPerturbation:
     name: ClassVar[str] = "generic"
 
     def apply(self, sample: PlantSample, rng: np.random.Generator, scale: float) -> None:
+        """Perturb ``sample`` in place at ``scale`` (0: unchanged), drawing from ``rng`` (this
+        family's own stream of the case), and record the drawn factors in ``sample.factors``.
+        """
         for link in sample.spec["links"]:
             u = rng.uniform(-1.0, 1.0, size=4)
             f_a, f_d, f_v, f_c = (

@@ -80,10 +80,12 @@ EE_GSTA_GAINS = {"A": 8.0, "B": 8.0, "L": 1.0, "Omega": 1.0, "eps": 0.01}
 
 
 def pd_laws() -> list:
+    """Fresh PD laws: ``KP``, ``KD`` on the base pose, ``EE_KP``, ``EE_KD`` on the jaw tip, joint damping."""
     return [PD(KP, KD), PD(EE_KP, EE_KD), PD(0.0, KD_JOINTS)]
 
 
 def gsta_laws() -> list:
+    """Fresh GSTA laws: ``GSTA_GAINS`` on the base, ``EE_GSTA_GAINS`` on the jaw tip, joint damping PD."""
     return [GSTA(**GSTA_GAINS), GSTA(**EE_GSTA_GAINS), PD(0.0, KD_JOINTS)]
 
 
@@ -91,6 +93,7 @@ class BlueROV2AlphaScenario(Scenario):
     """A :class:`~uvms_osc.scenarios.Scenario` whose laws fit a 3-D end-effector task."""
 
     def laws(self, kind: str) -> list:
+        """Fresh task laws: ``"pd"`` or ``"gsta"`` (the joint task is always damping only)."""
         if kind == "pd":
             return pd_laws()
         if kind == "gsta":

@@ -125,14 +125,18 @@ def study_tasks() -> list:
 
 
 def pd_laws() -> list:
+    """Fresh PD laws of the study (eelume.md): ``KP``, ``KD`` (1/s^2, 1/s) on the base and
+    end-effector poses, joint damping ``KD_JOINTS`` (1/s)."""
     return [PD(KP, KD), PD(KP, KD), PD(0.0, KD_JOINTS)]
 
 
 def gsta_laws() -> list:
+    """Fresh GSTA laws (``GSTA_GAINS``) on the base and end-effector poses, and the joint damping PD."""
     return [GSTA(**GSTA_GAINS), GSTA(**GSTA_GAINS), PD(0.0, KD_JOINTS)]
 
 
 def base_trajectory(waypoints=BASE_WAYPOINTS) -> MinJerkWaypoints:
+    """The base's minimum-jerk reference through ``waypoints`` (``(t [s], position [m], rpy [rad])`` each)."""
     t = [w[0] for w in waypoints]
     p = [w[1] for w in waypoints]
     rpy = [w[2] for w in waypoints]

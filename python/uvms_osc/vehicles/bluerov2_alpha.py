@@ -292,6 +292,7 @@ def model(params: Parameters = NOMINAL, backend: str = "core"):
 
 
 def reference_model(params: Parameters = NOMINAL):
+    """The pure-NumPy :class:`uvms_osc.reference.Model` of the vehicle at ``params``."""
     return model(params, backend="reference")
 
 
