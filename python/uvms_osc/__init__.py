@@ -13,6 +13,7 @@ use (PEP 562), so ``import uvms_osc`` stays light (no matplotlib).
 """
 
 import importlib as _importlib
+import types as _types
 
 from ._core import Model, ModelError, Simulator, TaskPriorityController, ThrusterAllocator
 from ._core import __version__ as _core_version
@@ -69,7 +70,7 @@ _LAZY_SUBMODULES = (
 )
 
 
-def __getattr__(name: str):
+def __getattr__(name: str) -> _types.ModuleType:
     if name in _LAZY_SUBMODULES:
         module = _importlib.import_module(f".{name}", __name__)
         globals()[name] = module
@@ -77,5 +78,5 @@ def __getattr__(name: str):
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-def __dir__():
+def __dir__() -> list[str]:
     return sorted(set(globals()) | set(_LAZY_SUBMODULES))

@@ -11,6 +11,6 @@ from __future__ import annotations
 __all__ = ["mirrored"]
 
 
-def mirrored(obj, cls) -> bool:
+def mirrored(obj: object, cls: type) -> bool:
     """True for ``cls`` itself and for a subclass that defines its own ``native_spec``."""
     return type(obj) is cls or "native_spec" in type(obj).__dict__

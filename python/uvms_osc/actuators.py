@@ -20,8 +20,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ._core import ThrusterAllocator
 
@@ -64,7 +66,7 @@ class ActuatorLag:
     ``actuator_limits``).
     """
 
-    def __init__(self, model, dt: float):
+    def __init__(self, model: Any, dt: float) -> None:
         self.time_constants = np.asarray(model.actuator_time_constants, dtype=float)
         lower, upper = model.actuator_limits
         self.lower = np.asarray(lower, dtype=float)
@@ -76,7 +78,7 @@ class ActuatorLag:
         """Back to rest: ``u = 0`` clipped into the limits, (n_actuators,)."""
         self.u = np.minimum(np.maximum(np.zeros(self.gain.size), self.lower), self.upper)
 
-    def update(self, command) -> np.ndarray:
+    def update(self, command: ArrayLike) -> np.ndarray:
         """One step: the actuator outputs ``u`` (n_actuators,; N for thrusters, N m for joints)
         after a step under ``command`` (n_actuators,), clipped to the limits.
         """

@@ -8,13 +8,14 @@ for any thread count.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 from ._core import Simulator, TaskPriorityController, run_batch
 
 __all__ = ["simulate_batch"]
 
 
-def simulate_batch(cases: Sequence, threads: int | None = None) -> dict:
+def simulate_batch(cases: Sequence[Any], threads: int | None = None) -> dict[str, Any]:
     """Run every case to its horizon and stack the results.
 
     ``cases`` holds :class:`~uvms_osc.Simulator` objects, or dicts of its keyword arguments

@@ -16,13 +16,15 @@ value at the step's start, as ``tau`` is.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 __all__ = ["ConstantCurrent", "SinusoidalCurrent", "current_from_spec"]
 
 
-def _vec3(x, name: str) -> np.ndarray:
+def _vec3(x: ArrayLike, name: str) -> np.ndarray:
     a = np.asarray(x, dtype=float)
     if a.shape != (3,) or not np.all(np.isfinite(a)):
         raise ValueError(f"{name}: expected 3 finite numbers (inertial frame), got {x!r}")
@@ -32,14 +34,14 @@ def _vec3(x, name: str) -> np.ndarray:
 class ConstantCurrent:
     """``v_c = velocity``, ``a_c = 0``."""
 
-    def __init__(self, velocity):
+    def __init__(self, velocity: ArrayLike) -> None:
         self.velocity = _vec3(velocity, "velocity")
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """``(v_c, a_c)`` at time ``t`` (s): the velocity (3,, m/s) and zero acceleration (3,)."""
         return self.velocity.copy(), np.zeros(3)
 
-    def native_spec(self) -> dict:
+    def native_spec(self) -> dict[str, Any]:
         """``{"kind": "constant", "velocity": [x, y, z]}`` (m/s, inertial), for the native loop."""
         return {"kind": "constant", "velocity": self.velocity.tolist()}
 
@@ -52,7 +54,7 @@ class SinusoidalCurrent:
     ``a_c(t) = amplitude (2 pi / period) cos(2 pi t / period + phase)``: a tidal or swell
     component on a mean current."""
 
-    def __init__(self, mean, amplitude, period: float, phase: float = 0.0):
+    def __init__(self, mean: ArrayLike, amplitude: ArrayLike, period: float, phase: float = 0.0) -> None:
         self.mean = _vec3(mean, "mean")
         self.amplitude = _vec3(amplitude, "amplitude")
         self.period = float(period)
@@ -68,7 +70,7 @@ class SinusoidalCurrent:
         s, c = math.sin(w * t + self.phase), math.cos(w * t + self.phase)
         return self.mean + self.amplitude * s, self.amplitude * (w * c)
 
-    def native_spec(self) -> dict:
+    def native_spec(self) -> dict[str, Any]:
         """``{"kind": "sinusoid", "mean", "amplitude", "period", "phase"}`` (m/s, s, rad)."""
         return {
             "kind": "sinusoid",
@@ -85,7 +87,7 @@ class SinusoidalCurrent:
         )
 
 
-def current_from_spec(spec):
+def current_from_spec(spec: Any) -> Any:
     """A current object from ``native_spec()``'s dict, a constant velocity, or itself."""
     if spec is None or callable(spec):
         return spec

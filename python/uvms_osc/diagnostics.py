@@ -19,8 +19,10 @@ controllable directions and every part of ``d_i`` vanishes there (eq. 16). The k
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 __all__ = [
     "TaskDisturbance",
@@ -50,12 +52,21 @@ class TaskDisturbance:
         """``d_i``, the sum of the four parts."""
         return self.coriolis + self.bias_mismatch + self.top_down + self.bottom_up
 
-    def predicted_acceleration(self, a) -> np.ndarray:
+    def predicted_acceleration(self, a: ArrayLike) -> np.ndarray:
         """``Lambda_tilde_i a_i + d_i`` (eq. 22)."""
         return self.Lambda_tilde @ np.asarray(a, dtype=float) + self.d
 
 
-def decompose(plant, controller, xi, zeta, accelerations, output=None, tasks=None, estimate=None):
+def decompose(
+    plant: Any,
+    controller: Any,
+    xi: ArrayLike,
+    zeta: ArrayLike,
+    accelerations: Any,
+    output: Any = None,
+    tasks: Any = None,
+    estimate: Any = None,
+) -> list[TaskDisturbance]:
     """Eqs. (21)-(22) for every task at ``(xi, zeta)``; returns a list of :class:`TaskDisturbance`.
 
     ``output`` is the controller's :class:`~uvms_osc.control.ControlOutput` for these
@@ -95,7 +106,9 @@ def decompose(plant, controller, xi, zeta, accelerations, output=None, tasks=Non
     return parts
 
 
-def task_accelerations(plant, tasks, xi, zeta, tau):
+def task_accelerations(
+    plant: Any, tasks: Any, xi: ArrayLike, zeta: ArrayLike, tau: ArrayLike
+) -> list[np.ndarray]:
     """The plant's actual ``x_ddot_i = J_i zeta_dot + J_dot_i zeta`` under ``tau``."""
     xi = np.asarray(xi, dtype=float)
     zeta = np.asarray(zeta, dtype=float)
@@ -103,7 +116,7 @@ def task_accelerations(plant, tasks, xi, zeta, tau):
     return [task.jacobian(plant, xi) @ zeta_dot + task.bias_acceleration(plant, xi, zeta) for task in tasks]
 
 
-def stack_decompositions(rows, t) -> dict:
+def stack_decompositions(rows: list[TaskDisturbance], t: ArrayLike) -> dict[str, np.ndarray]:
     """Stack one task's :class:`TaskDisturbance` over time into arrays.
 
     Keys: ``t`` (K,), ``Lambda_tilde`` (K, dim, dim), each of :data:`PARTS` and ``d`` (K, dim).
@@ -115,7 +128,9 @@ def stack_decompositions(rows, t) -> dict:
     return out
 
 
-def record_diagnostics(result, plant, controller, every: int = 10, tasks=None):
+def record_diagnostics(
+    result: Any, plant: Any, controller: Any, every: int = 10, tasks: Any = None
+) -> list[dict[str, np.ndarray]]:
     """Post-process a :class:`~uvms_osc.simulation.SimulationResult`: evaluate the
     decomposition every ``every`` steps at the recorded states and task accelerations,
     store it in ``result.tasks[i].diagnostics`` and return the list of dicts.

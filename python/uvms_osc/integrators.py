@@ -18,7 +18,11 @@ RK4's stages (slightly off the unit sphere) are well defined.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import quaternion as quat
 
@@ -51,23 +55,29 @@ def normalize_quaternion(xi: np.ndarray) -> np.ndarray:
     return xi
 
 
-def _forward_dynamics(model, xi, zeta, tau, current):
+def _forward_dynamics(
+    model: Any, xi: np.ndarray, zeta: np.ndarray, tau: ArrayLike, current: Any
+) -> np.ndarray:
     if current is None:
         return model.forward_dynamics(xi, zeta, tau)
     return model.forward_dynamics(xi, zeta, tau, current=current)
 
 
-def euler_step(model, xi, zeta, tau, dt, current=None):
+def euler_step(
+    model: Any, xi: np.ndarray, zeta: np.ndarray, tau: ArrayLike, dt: float, current: Any = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Explicit Euler (ODE1, the seed's Sec. 5): both derivatives at the start of the step."""
     xi_dot = model.configuration_rate(xi, zeta)  # eq. (1a)
     zeta_dot = _forward_dynamics(model, xi, zeta, tau, current)  # eq. (1b)
     return normalize_quaternion(xi + dt * xi_dot), zeta + dt * zeta_dot
 
 
-def rk4_step(model, xi, zeta, tau, dt, current=None):
+def rk4_step(
+    model: Any, xi: np.ndarray, zeta: np.ndarray, tau: ArrayLike, dt: float, current: Any = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Classic fourth-order Runge-Kutta on ``(xi, zeta)``; ``q /= |q|`` at the end only."""
 
-    def f(x, z):
+    def f(x: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return model.configuration_rate(x, z), _forward_dynamics(model, x, z, tau, current)
 
     k1x, k1z = f(xi, zeta)
@@ -79,7 +89,9 @@ def rk4_step(model, xi, zeta, tau, dt, current=None):
     return normalize_quaternion(xi_new), zeta_new
 
 
-def euler_exp_step(model, xi, zeta, tau, dt, current=None):
+def euler_exp_step(
+    model: Any, xi: np.ndarray, zeta: np.ndarray, tau: ArrayLike, dt: float, current: Any = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Euler with the exact attitude update for a constant body rate.
 
     ``p += dt R_IB v``, ``q <- q ⊗ exp(dt w / 2)``, ``theta += dt theta_dot``,
@@ -96,12 +108,24 @@ def euler_exp_step(model, xi, zeta, tau, dt, current=None):
 
 
 #: integrator name -> step function ``(model, xi, zeta, tau, dt) -> (xi, zeta)``.
-METHODS = {"euler": euler_step, "rk4": rk4_step, "euler_exp": euler_exp_step}
+METHODS: dict[str, Callable[..., tuple[np.ndarray, np.ndarray]]] = {
+    "euler": euler_step,
+    "rk4": rk4_step,
+    "euler_exp": euler_exp_step,
+}
 #: The integrator names, as the ``integrator=`` arguments accept them.
 INTEGRATORS = tuple(METHODS)
 
 
-def step(plant, xi, zeta, tau, dt: float, integrator: str = "euler", current=None):
+def step(
+    plant: Any,
+    xi: ArrayLike,
+    zeta: ArrayLike,
+    tau: ArrayLike,
+    dt: float,
+    integrator: str = "euler",
+    current: Any = None,
+) -> tuple[np.ndarray, np.ndarray]:
     """One step of ``integrator``; returns the new ``(xi, zeta)``.
 
     Works with any model that has ``configuration_rate`` and ``forward_dynamics``.
@@ -112,7 +136,7 @@ def step(plant, xi, zeta, tau, dt: float, integrator: str = "euler", current=Non
         method = METHODS[integrator]
     except KeyError:
         raise ValueError(f"integrator: expected one of {INTEGRATORS}, got {integrator!r}") from None
-    xi, zeta = np.asarray(xi, dtype=float), np.asarray(zeta, dtype=float)
+    x, z = np.asarray(xi, dtype=float), np.asarray(zeta, dtype=float)
     if current is None:
-        return method(plant, xi, zeta, tau, dt)
-    return method(plant, xi, zeta, tau, dt, current=current)
+        return method(plant, x, z, tau, dt)
+    return method(plant, x, z, tau, dt, current=current)

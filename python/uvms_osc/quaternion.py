@@ -9,6 +9,8 @@ these. They are small on purpose so the Rust side can mirror them.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 import numpy as np
 
 __all__ = [
@@ -81,7 +83,7 @@ def to_matrix(q: np.ndarray) -> np.ndarray:
     return np.eye(3) + 2.0 * eta * S + 2.0 * S @ S
 
 
-def from_rpy(rpy) -> np.ndarray:
+def from_rpy(rpy: Iterable[float]) -> np.ndarray:
     """Quaternion of ``R = Rz(yaw) Ry(pitch) Rx(roll)`` (URDF / ZYX Euler convention)."""
     r, p, y = (0.5 * float(a) for a in rpy)
     qx = np.array([np.cos(r), np.sin(r), 0.0, 0.0])

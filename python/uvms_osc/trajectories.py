@@ -33,8 +33,10 @@ join with continuous position, velocity and acceleration.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import quaternion as quat
 from ._native import mirrored
@@ -48,7 +50,7 @@ __all__ = [
 ]
 
 
-def _vec(x, n: int, name: str) -> np.ndarray:
+def _vec(x: ArrayLike, n: int, name: str) -> np.ndarray:
     a = np.array(x, dtype=float).reshape(-1)
     if a.shape != (n,):
         raise ValueError(f"{name}: expected shape ({n},), got {np.shape(x)}")
@@ -72,7 +74,7 @@ class PoseReference:
     acceleration: np.ndarray = field(default_factory=lambda: np.zeros(3))
     angular_acceleration: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         object.__setattr__(self, "position", _vec(self.position, 3, "position"))
         q = _vec(self.quaternion, 4, "quaternion")
         nq = np.linalg.norm(q)
@@ -84,7 +86,13 @@ class PoseReference:
 
     @classmethod
     def _trusted(
-        cls, position, quaternion, velocity, angular_velocity, acceleration, angular_acceleration
+        cls,
+        position: np.ndarray,
+        quaternion: np.ndarray,
+        velocity: np.ndarray,
+        angular_velocity: np.ndarray,
+        acceleration: np.ndarray,
+        angular_acceleration: np.ndarray,
     ) -> PoseReference:
         """Build from float arrays already known to be finite and of the right shapes (the
         trajectory classes' hot path); only the quaternion normalisation of ``__post_init__``
@@ -111,7 +119,7 @@ class PoseReference:
         """``[p_ddot^I; w_dot^I]`` (6,), the feedforward ``x_ddot_d`` of a pose task."""
         return np.concatenate((self.acceleration, self.angular_acceleration))
 
-    def native_spec(self) -> dict | None:
+    def native_spec(self) -> dict[str, Any] | None:
         """The reference as plain data for the native loop (``docs/design.md``, "The native
         protocol"): ``{"kind": "pose", "position", "quaternion", "velocity",
         "angular_velocity", "acceleration", "angular_acceleration"}``, lists of floats.
@@ -137,7 +145,7 @@ class JointReference:
     theta_dot: np.ndarray | None = None
     theta_ddot: np.ndarray | None = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         th = np.array(self.theta, dtype=float).reshape(-1)
         if not np.all(np.isfinite(th)):
             raise ValueError("theta: non-finite value")
@@ -147,11 +155,12 @@ class JointReference:
             v = getattr(self, name)
             object.__setattr__(self, name, np.zeros(n) if v is None else _vec(v, n, name))
 
-    def native_spec(self) -> dict | None:
+    def native_spec(self) -> dict[str, Any] | None:
         """``{"kind": "joint", "theta", "theta_dot", "theta_ddot"}``, lists of floats (see
         :meth:`PoseReference.native_spec`)."""
         if not mirrored(self, JointReference):
             return None
+        assert self.theta_dot is not None and self.theta_ddot is not None  # set by __post_init__
         return {
             "kind": "joint",
             "theta": self.theta.tolist(),
@@ -187,7 +196,7 @@ class MinJerkWaypoints:
         angles with ``R = Rz(yaw) Ry(pitch) Rx(roll)``, rad; ``None`` keeps the identity.
     """
 
-    def __init__(self, times, positions, attitudes=None):
+    def __init__(self, times: ArrayLike, positions: ArrayLike, attitudes: ArrayLike | None = None) -> None:
         t = np.array(times, dtype=float).reshape(-1)
         if t.size < 1 or not np.all(np.isfinite(t)):
             raise ValueError("times: expected a non-empty finite 1-D array")
@@ -250,7 +259,7 @@ class MinJerkWaypoints:
             self.positions[k].copy(), self.quaternions[k], z, z.copy(), z.copy(), z.copy()
         )
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """Plain-data description (times, positions, quaternions), e.g. for a Rust mirror."""
         return {
             "kind": "min_jerk_waypoints",
@@ -259,7 +268,7 @@ class MinJerkWaypoints:
             "quaternions": self.quaternions.tolist(),
         }
 
-    def native_spec(self) -> dict | None:
+    def native_spec(self) -> dict[str, Any] | None:
         """:meth:`to_dict` plus the segments' ``rotation_vectors`` ((K-1) x 3), the data the
         native loop evaluates with the same math (see :meth:`PoseReference.native_spec`).
         ``None`` for a subclass that does not define its own ``native_spec``."""
@@ -273,6 +282,6 @@ class MinJerkWaypoints:
         return f"MinJerkWaypoints({self.times.size} waypoints, t in [{self.times[0]}, {self.times[-1]}])"
 
 
-def evaluate(trajectory, t: float):
+def evaluate(trajectory: Any, t: float) -> Any:
     """The reference of ``trajectory`` at ``t``: ``trajectory(t)`` if callable, else itself."""
     return trajectory(t) if callable(trajectory) else trajectory

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 
@@ -35,20 +36,20 @@ class ControlOutput:
     """
 
     tau: np.ndarray
-    task_torques: list
-    projectors: list
-    task_inertias: list
-    ranks: list
-    controllable_bases: list
-    eigenvalues: list | None = field(default=None)
-    transition_weights: list | None = field(default=None)
+    task_torques: list[np.ndarray]
+    projectors: list[np.ndarray]
+    task_inertias: list[np.ndarray]
+    ranks: list[int]
+    controllable_bases: list[np.ndarray]
+    eigenvalues: list[np.ndarray] | None = field(default=None)
+    transition_weights: list[np.ndarray] | None = field(default=None)
 
     @property
     def n_tasks(self) -> int:
         """The number of tasks."""
         return len(self.task_torques)
 
-    def projected_torques(self) -> list:
+    def projected_torques(self) -> list[np.ndarray]:
         """``N_i tau_i`` for every task (the summands of eq. 18 without ``n``)."""
         return [N @ t for N, t in zip(self.projectors, self.task_torques)]
 
@@ -64,33 +65,36 @@ class CoreControlOutput(ControlOutput):
     copies as a plain :class:`ControlOutput` with every field converted.
     """
 
+    #: the copied factors of the solve (``uvms_osc._core.ControlFactors``), set by the core
+    _factors: Any
+
     @cached_property
-    def task_torques(self) -> list:  # type: ignore[override]
+    def task_torques(self) -> list[np.ndarray]:  # type: ignore[override]
         """``tau_i`` (eq. 17), one (nv,) array per task, converted on first read."""
         return self._factors.task_torques()
 
     @cached_property
-    def projectors(self) -> list:  # type: ignore[override]
+    def projectors(self) -> list[np.ndarray]:  # type: ignore[override]
         """``N_i`` (eq. 9), one (nv, nv) array per task, formed on first read."""
         return self._factors.projectors()
 
     @cached_property
-    def task_inertias(self) -> list:  # type: ignore[override]
+    def task_inertias(self) -> list[np.ndarray]:  # type: ignore[override]
         """``Lambda_i`` (eq. 11), one (dim_i, dim_i) array per task."""
         return self._factors.task_inertias()
 
     @cached_property
-    def controllable_bases(self) -> list:  # type: ignore[override]
+    def controllable_bases(self) -> list[np.ndarray]:  # type: ignore[override]
         """The kept eigenvectors of ``Phi_i``, one (dim_i, m_i) array per task."""
         return self._factors.controllable_bases()
 
     @cached_property
-    def eigenvalues(self) -> list:  # type: ignore[override]
+    def eigenvalues(self) -> list[np.ndarray]:  # type: ignore[override]
         """All eigenvalues of ``Phi_i``, decreasing, one (dim_i,) array per task."""
         return self._factors.eigenvalues()
 
     @cached_property
-    def transition_weights(self) -> list:  # type: ignore[override]
+    def transition_weights(self) -> list[np.ndarray]:  # type: ignore[override]
         """The weight in (0, 1] of each kept direction, one (m_i,) array per task."""
         return self._factors.transition_weights()
 
@@ -99,7 +103,7 @@ class CoreControlOutput(ControlOutput):
         """The number of tasks (from ``ranks``, so no factor is converted)."""
         return len(self.ranks)
 
-    def __reduce__(self):
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
         return ControlOutput, (
             self.tau,
             self.task_torques,
@@ -112,7 +116,7 @@ class CoreControlOutput(ControlOutput):
         )
 
 
-def _core_output(tau: np.ndarray, ranks: list, factors) -> CoreControlOutput:
+def _core_output(tau: np.ndarray, ranks: list[int], factors: Any) -> CoreControlOutput:
     """What the Rust ``compute`` returns (called from rust/py/control.rs)."""
     out = object.__new__(CoreControlOutput)
     d = out.__dict__

@@ -56,7 +56,9 @@ def kirchhoff_coriolis(M: np.ndarray, nu: np.ndarray) -> np.ndarray:
     return C
 
 
-def froude_krylov_wrench(volume: float, cob: np.ndarray, R_IL: np.ndarray, a_c: np.ndarray, rho: float):
+def froude_krylov_wrench(
+    volume: float, cob: np.ndarray, R_IL: np.ndarray, a_c: np.ndarray, rho: float
+) -> np.ndarray:
     """The pressure gradient ``-rho a_c`` of a uniform accelerating current on the displaced
     volume, ``F = rho V R_IL^T a_c`` at the CoB, as the link-origin wrench ``[F; r_b x F]``."""
     F = rho * volume * (R_IL.T @ a_c)
