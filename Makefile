@@ -40,9 +40,11 @@ $(VENV)/.installed-lint: $(SOURCES) | $(BIN)/python
 	$(BIN)/python -m pip install --quiet ".[test,lint]"
 	touch $@ $(VENV)/.installed-test $(VENV)/.installed-core
 
-$(VENV)/.installed-docs: $(SOURCES) | $(BIN)/python
-	$(BIN)/python -m pip install --quiet ".[docs]"
-	touch $@ $(VENV)/.installed-core
+# The site needs only the `docs` extra's tools (mkdocstrings reads python/ statically), so
+# they are installed from pyproject.toml's list without building the extension again.
+$(VENV)/.installed-docs: pyproject.toml | $(BIN)/python
+	$(BIN)/python .ci/extra-requirements docs | $(BIN)/python -m pip install --quiet -r /dev/stdin
+	touch $@
 
 install: $(VENV)/.installed-test
 
