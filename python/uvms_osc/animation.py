@@ -189,13 +189,17 @@ def animate(
         trail.set_data_3d(path_so_far[:, 0], path_so_far[:, 1], path_so_far[:, 2])
         for n, lines in axes_lines.items():
             p, R = pos[n][j], rot[n][j]
-            for c, line in enumerate(lines):
-                e = p + triad * R[:, c]
+            for col, line in enumerate(lines):
+                e = p + triad * R[:, col]
                 line.set_data_3d([p[0], e[0]], [p[1], e[1]], [p[2], e[2]])
         if box_corners is not None:
-            c = pos[base][j] + box_corners @ rot[base][j].T
-            for a, b, line in box_lines:
-                line.set_data_3d([c[a, 0], c[b, 0]], [c[a, 1], c[b, 1]], [c[a, 2], c[b, 2]])
+            corners = pos[base][j] + box_corners @ rot[base][j].T
+            for i0, i1, line in box_lines:
+                line.set_data_3d(
+                    [corners[i0, 0], corners[i1, 0]],
+                    [corners[i0, 1], corners[i1, 1]],
+                    [corners[i0, 2], corners[i1, 2]],
+                )
         m = ", ".join(str(int(r[k])) for r in ranks if r.size > k)
         label.set_text(f"t = {t[k]:6.2f} s   ranks m = ({m})")
         artists = [*segments, joints, trail, label, *[line for _, _, line in box_lines]]

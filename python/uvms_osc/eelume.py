@@ -44,6 +44,7 @@ import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -201,8 +202,9 @@ def spec(
     for i, (name, l, V) in enumerate(zip(LINK_NAMES, LENGTHS, VOLUMES)):
         m = RHO * V  # neutrally buoyant
         I_g = m * np.diag([r**2 / 2.0, (3 * r**2 + l**2) / 12.0, (3 * r**2 + l**2) / 12.0])
+        joint: dict[str, Any] | None = None
         if i == 0:
-            parent, joint = None, None
+            parent = None
         else:
             # Joint k joins link k-1 to link k, at the tail of link k; z (yaw) for odd k,
             # y (pitch) for even k.
@@ -248,7 +250,7 @@ def spec(
 
 
 def _thruster(link: str, xyz, direction, limits: ActuatorLimits | None) -> dict:
-    t = {"link": link, "xyz": list(xyz), "direction": list(direction)}
+    t: dict[str, Any] = {"link": link, "xyz": list(xyz), "direction": list(direction)}
     if limits is not None:
         t.update(
             f_min=-float(limits.thrust), f_max=float(limits.thrust), time_constant=float(limits.time_constant)

@@ -103,10 +103,10 @@ class _FrameKinematics(Task):
         if not isinstance(frame, str):
             raise TypeError("frame: expected a frame name (str)")
         self.frame = frame
-        self._J_key = None
-        self._J = None
-        self._pose_key = None
-        self._pose = None
+        self._J_key: tuple[object, bytes] | None = None
+        self._J: np.ndarray | None = None
+        self._pose_key: tuple[object, bytes] | None = None
+        self._pose: tuple[np.ndarray, np.ndarray] | None = None
 
     def _jacobian6(self, model, xi):
         key = np.asarray(xi, dtype=float).tobytes()

@@ -233,6 +233,7 @@ class GSTA(TaskLaw):
         """
         if self.v_dot is None:
             raise RuntimeError("GSTA.advance called before command")
+        assert self.v is not None  # command set it with v_dot
         if controllable_basis is None:
             self.v = self.v + dt * self.v_dot
             self._frozen = np.zeros((self.v.size, 0))
@@ -353,13 +354,13 @@ class _GSTAStack:
             self.v[sl] = np.zeros(d) if law.v is None else law.v
             self._parts.append((i, d, self.v[sl], self.v_dot[sl]))
             start += d
-        self._frozen = [None] * len(self.laws)
-        gains = [
+        self._frozen: list[np.ndarray | None] = [None] * len(self.laws)
+        A, B, L, Omega = (
             _stack([getattr(law, g) for law in self.laws], dims).tolist() for g in ("A", "B", "L", "Omega")
-        ]
+        )
         eps = _stack([law.eps for law in self.laws], dims).tolist()
         self.kernel = _core.GSTAKernel(
-            row, tuple(offsets), self.v_dot, *gains, eps, [int(i) for i in tasks], self.dims
+            row, tuple(offsets), self.v_dot, A, B, L, Omega, eps, [int(i) for i in tasks], self.dims
         )
         self.command = self.kernel.command
         self.advance_native = self.kernel.advance

@@ -54,6 +54,7 @@ the eigenvalues above ``eps_i`` (the directions that receive any force) and
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import cast
 
 import numpy as np
 
@@ -104,9 +105,9 @@ class TaskPriorityController:
         if not self.tasks:
             raise ValueError("tasks: expected at least one task")
         if np.ndim(rank_threshold) == 0:
-            thresholds = [float(rank_threshold)] * len(self.tasks)
+            thresholds = [float(cast(float, rank_threshold))] * len(self.tasks)
         else:
-            thresholds = [float(e) for e in rank_threshold]
+            thresholds = [float(e) for e in cast(Sequence[float], rank_threshold)]
             if len(thresholds) != len(self.tasks):
                 raise ValueError(f"rank_threshold: {len(thresholds)} values for {len(self.tasks)} tasks")
         if not all(np.isfinite(e) and e >= 0.0 for e in thresholds):
@@ -115,9 +116,9 @@ class TaskPriorityController:
         if rank_transition not in ("hard", "smooth"):
             raise ValueError(f"rank_transition: expected 'hard' or 'smooth', got {rank_transition!r}")
         if np.ndim(transition_width) == 0:
-            widths = [float(transition_width)] * len(self.tasks)
+            widths = [float(cast(float, transition_width))] * len(self.tasks)
         else:
-            widths = [float(w) for w in transition_width]
+            widths = [float(w) for w in cast(Sequence[float], transition_width)]
             if len(widths) != len(self.tasks):
                 raise ValueError(f"transition_width: {len(widths)} values for {len(self.tasks)} tasks")
         if not all(np.isfinite(w) and w > 0.0 for w in widths):
@@ -142,15 +143,17 @@ class TaskPriorityController:
 
         N = I  # N_1 = I
         sum_N_tau = np.zeros(nv)  # sum_{j<i} N_j tau_j
+        eigenvalues: list[np.ndarray] = []
+        transition_weights: list[np.ndarray] = []
         out = ControlOutput(
-            tau=None,
+            tau=np.zeros(nv),  # eq. (18) below
             task_torques=[],
             projectors=[],
             task_inertias=[],
             ranks=[],
             controllable_bases=[],
-            eigenvalues=[],
-            transition_weights=[],
+            eigenvalues=eigenvalues,
+            transition_weights=transition_weights,
         )
         for task, a, eps, width in zip(
             self.tasks, accelerations, self.rank_thresholds, self.transition_widths
@@ -184,8 +187,8 @@ class TaskPriorityController:
             out.task_inertias.append(Lambda)
             out.ranks.append(int(np.count_nonzero(keep)))
             out.controllable_bases.append(U_k)
-            out.eigenvalues.append(s)
-            out.transition_weights.append(weights)
+            eigenvalues.append(s)
+            transition_weights.append(weights)
 
             sum_N_tau = sum_N_tau + N @ tau_i
             J_bar_T = Lambda @ J_M_inv  # (10): Jbar_i^T = Lambda_i J_i M^-1

@@ -156,12 +156,12 @@ PERTURBED = Parameters(
 
 def urdf_path() -> str:
     """Path of the shipped URDF."""
-    return str(resources.files(__package__).joinpath("data", URDF))
+    return str(resources.files(__package__).joinpath("data").joinpath(URDF))
 
 
 def hydrodynamics_path() -> str:
     """Path of the shipped sidecar (the NOMINAL hydrodynamics)."""
-    return str(resources.files(__package__).joinpath("data", HYDRODYNAMICS))
+    return str(resources.files(__package__).joinpath("data").joinpath(HYDRODYNAMICS))
 
 
 def _strip_theory(length: float) -> np.ndarray:
@@ -184,7 +184,7 @@ def _point_drag_at_origin(c: np.ndarray, r_b: np.ndarray) -> np.ndarray:
     with NumPy's vectorised ``** 3`` and pairwise ``sum``: their SIMD paths differ between CPUs
     (an AMD EPYC and an Intel Xeon wrote different last digits), and the shipped sidecar is
     generated text that must come out the same on any host."""
-    c = [float(x) for x in c]
+    cs = [float(x) for x in c]
     r = [float(x) for x in r_b]
     k = []
     for i in range(3):
@@ -192,8 +192,8 @@ def _point_drag_at_origin(c: np.ndarray, r_b: np.ndarray) -> np.ndarray:
         cross = [0.0, 0.0, 0.0]
         j, l = (i + 1) % 3, (i + 2) % 3
         cross[j], cross[l] = -r[l], r[j]
-        k.append(math.fsum(cj * (abs(x) * abs(x) * abs(x)) for cj, x in zip(c, cross)))
-    return np.array(c + k)
+        k.append(math.fsum(cj * (abs(x) * abs(x) * abs(x)) for cj, x in zip(cs, cross)))
+    return np.array(cs + k)
 
 
 def sidecar(params: Parameters = NOMINAL) -> dict:
@@ -283,12 +283,14 @@ def spec(params: Parameters = NOMINAL) -> dict:
 def model(params: Parameters = NOMINAL, backend: str = "core"):
     """The vehicle as ``uvms_osc.Model`` (``"core"``) or ``uvms_osc.reference.Model``."""
     if backend == "core":
-        from .._core import Model
-    elif backend == "reference":
-        from ..reference import Model
-    else:
-        raise ValueError(f"backend: expected 'core' or 'reference', got {backend!r}")
-    return Model.from_dict(spec(params))
+        from .._core import Model as Core
+
+        return Core.from_dict(spec(params))
+    if backend == "reference":
+        from ..reference import Model as Reference
+
+        return Reference.from_dict(spec(params))
+    raise ValueError(f"backend: expected 'core' or 'reference', got {backend!r}")
 
 
 def reference_model(params: Parameters = NOMINAL):
