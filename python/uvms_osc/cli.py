@@ -202,7 +202,7 @@ def _robustness(args) -> int:
     df = study.run()
     df.to_csv(os.path.join(args.out, "cases.csv"), index=False)
     n = len(df)
-    summary = {
+    summary: dict = {
         "description": "nominal-model task-priority OSC of the Eelume on random perturbed plants; "
         "RMS errors over the samples where m_2 = 6; statistics over the runs whose status is ok",
         "settings": study.settings(),

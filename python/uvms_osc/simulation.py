@@ -38,6 +38,7 @@ import csv
 import json
 import os
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -202,7 +203,10 @@ class SimulationResult:
         tasks = []
         for info in meta.pop("tasks"):
             i = info["index"]
-            g = lambda name, i=i: data.get(f"task{i}_{name}")  # noqa: E731
+
+            def g(name: str, i: int = i) -> Any:
+                return data.get(f"task{i}_{name}")
+
             diag = {k[len(f"task{i}_diag_") :]: v for k, v in data.items() if k.startswith(f"task{i}_diag_")}
             tasks.append(
                 TaskRecord(
@@ -287,8 +291,8 @@ class _Layout:
         with_state = self.gsta + [
             i for i in self.other if hasattr(laws[i], "sigma") and hasattr(laws[i], "v")
         ]
-        self._fields = {}
-        self._tasks = [{} for _ in range(r)]
+        self._fields: dict[str, slice] = {}
+        self._tasks: list[dict[str, Any]] = [{} for _ in range(r)]
         off = 0
 
         def put(name, width):

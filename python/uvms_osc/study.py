@@ -43,6 +43,7 @@ import json
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor
+from typing import Any
 
 import numpy as np
 
@@ -342,7 +343,7 @@ def summarize(res: SimulationResult, t_settle: float = 5.0, t_before_drop: float
     rank2 = res.tasks[1].rank
     full = rank2 == 6
     t_drop = rank_drop_time(res.t, rank2)
-    out = {
+    out: dict[str, Any] = {
         "status": res.status,
         "t_m2_below_6": t_drop,
         "m2_min": int(rank2.min()) if rank2.size else None,
@@ -410,6 +411,7 @@ def actuator_summary(res: SimulationResult) -> dict:
     lower = np.array([-np.inf if x is None else x for x in meta.get("plant_lower", [])], dtype=float)
     upper = np.array([np.inf if x is None else x for x in meta.get("plant_upper", [])], dtype=float)
     u_c, u_a = res.u_command, res.u_actual
+    assert u_c is not None and u_a is not None and res.allocation_residual is not None  # an actuated run
     at_limit = (u_c <= lower) | (u_c >= upper)
     r = np.linalg.norm(res.allocation_residual, axis=1)
     within = bool(np.all((u_c >= lower) & (u_c <= upper)) and np.all((u_a >= lower) & (u_a <= upper)))
@@ -424,7 +426,7 @@ def actuator_summary(res: SimulationResult) -> dict:
         },
         "limits": {"thrust_N": [float(lower[0]), float(upper[0])] if nt else None},
         "limits_respected": within,
-        "max_applied_tau_jump": max_tau_jump(res.tau_applied),
+        "max_applied_tau_jump": None if res.tau_applied is None else max_tau_jump(res.tau_applied),
     }
 
 

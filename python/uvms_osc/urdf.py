@@ -292,9 +292,11 @@ def _parse_joint(elem: ET.Element) -> _Joint:
         raise _fail(f"{where}: missing type")
     parent = elem.find("parent")
     child = elem.find("child")
-    if parent is None or not parent.get("link"):
+    parent_link = None if parent is None else parent.get("link")
+    child_link = None if child is None else child.get("link")
+    if not parent_link:
         raise _fail(f"{where}: missing <parent link=...>")
-    if child is None or not child.get("link"):
+    if not child_link:
         raise _fail(f"{where}: missing <child link=...>")
     xyz, rpy = _origin(elem.find("origin"), where)
     axis_elem = elem.find("axis")
@@ -307,7 +309,7 @@ def _parse_joint(elem: ET.Element) -> _Joint:
                 limit[key] = _float(limit_elem.get(key), f"{where}.limit.{key}")
     if elem.find("mimic") is not None:
         raise _fail(f"{where}: <mimic> joints are not supported (every joint is an independent coordinate)")
-    return _Joint(name, jtype, parent.get("link"), child.get("link"), xyz, rpy, axis, limit)
+    return _Joint(name, jtype, parent_link, child_link, xyz, rpy, axis, limit)
 
 
 # ======================================================================================
@@ -510,10 +512,12 @@ def _apply_uuv(root: ET.Element, bodies: dict[str, _Body]) -> dict | None:
                     elif child.tag not in _UUV_KNOWN:
                         raise _fail(f"{where}.{child.tag}: unknown element")
                 neutral = le.find("neutrally_buoyant")
-                if le.find("volume") is not None:
-                    body.volume = _float(le.find("volume").text, f"{where}.volume")
-                if le.find("center_of_buoyancy") is not None:
-                    body.cob = _floats(le.find("center_of_buoyancy").text, 3, f"{where}.center_of_buoyancy")
+                volume = le.find("volume")
+                if volume is not None:
+                    body.volume = _float(volume.text, f"{where}.volume")
+                cob = le.find("center_of_buoyancy")
+                if cob is not None:
+                    body.cob = _floats(cob.text, 3, f"{where}.center_of_buoyancy")
                 if (
                     neutral is not None
                     and neutral.text is not None
@@ -714,9 +718,9 @@ def parse_urdf(
     # Structure: names, types, one parent per link, one root, no loops.
     parent_joint: dict[str, _Joint] = {}
     for j in joints:
-        for role, link in (("parent", j.parent), ("child", j.child)):
-            if link not in bodies:
-                raise _fail(f"joint {j.name!r}: {role} link {link!r} is not defined")
+        for role, name in (("parent", j.parent), ("child", j.child)):
+            if name not in bodies:
+                raise _fail(f"joint {j.name!r}: {role} link {name!r} is not defined")
         if j.type in ("prismatic", "planar", "floating"):
             hint = (
                 " (the root link is already the floating base; remove the world link and this joint)"
@@ -859,10 +863,9 @@ def parse_urdf(
                 raise _fail(
                     f"link {rep!r}: added mass is not positive semi-definite (eigenvalues {eig.tolist()})"
                 )
-        if rep == base:
-            parent = None
-            joint = None
-        else:
+        parent: str | None = None
+        joint: dict[str, Any] | None = None
+        if rep != base:
             j = parent_joint[rep]
             P = clusters[cluster_of[j.parent]]
             R_Pp, p_Pp = P.members[j.parent]
@@ -1023,7 +1026,7 @@ def _toml_value(v: Any) -> str:
     if isinstance(v, (int, np.integer)):
         return str(int(v))
     if isinstance(v, (float, np.floating)):
-        return _fmt(v)
+        return _fmt(float(v))
     if isinstance(v, Mapping):
         return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
     return "[" + ", ".join(_toml_value(x) for x in v) + "]"

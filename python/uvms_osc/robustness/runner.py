@@ -120,7 +120,9 @@ def run_chunk(context: dict, runs: list, threads: int | None = 1) -> tuple[list,
     estimate = Model.from_dict(context["controller_spec"])
     sc = _scenario(context, estimate)
     controller = TaskPriorityController(estimate, sc.tasks, rank_threshold=sc.rank_threshold)
-    sims, slots, rows = [], [], []
+    sims: list = []
+    slots: list[int] = []
+    rows: list[dict | None] = []
     for run in runs:
         try:
             plant = Model.from_dict(run["plant"])
@@ -287,10 +289,12 @@ class Study:
         """Every run as a plain dict, in table order: scale, then case, then law. Lazy, so
         the plants of a big campaign are never all in memory."""
         keep = _as_key_test(self.keep_runs)
+        spec = self.controller_spec
+        assert spec is not None  # __post_init__ sets it
         for scale in self.scales:
             for case in range(self.cases):
                 seed = case_seed(self.seed, case)
-                plant = sample_plant(self.controller_spec, self.families, scale, seed)
+                plant = sample_plant(spec, self.families, scale, seed)
                 for law in self.laws:
                     yield {
                         "scale": scale,
@@ -367,7 +371,7 @@ class Study:
             client = Client(cluster)
         else:
             client = Client(self.scheduler)
-        futures = {}  # in flight: future -> its chunk
+        futures: dict = {}  # in flight: future -> its chunk
         try:
             size = self.chunk_size or 8
             ctx = client.scatter([self.context()], broadcast=True)[0]
@@ -437,7 +441,7 @@ def _family_settings(f) -> dict:
     import dataclasses
 
     out = {"name": f.name}
-    if dataclasses.is_dataclass(f):
+    if dataclasses.is_dataclass(f) and not isinstance(f, type):
         out.update(dataclasses.asdict(f))
     return out
 
