@@ -63,13 +63,15 @@ bench: $(VENV)/.installed-test
 	cargo bench --bench eelume
 	$(BIN)/python benches/bench.py
 
-# Formatting, clippy on both feature sets, ruff, and the stub of the compiled module.
+# Formatting, clippy on both feature sets, ruff (with the docstring rules), mypy on the package
+# (pyproject.toml's [tool.mypy]), and the stub of the compiled module.
 lint: $(VENV)/.installed-lint
 	cargo fmt --check
 	cargo clippy --all-targets -- -D warnings
 	cargo clippy --all-targets --features python -- -D warnings
 	$(BIN)/ruff check python tests benches examples
 	$(BIN)/ruff format --check python tests benches examples
+	$(BIN)/python -m mypy
 	$(BIN)/python -m mypy.stubtest uvms_osc._core
 
 # The documentation site (mkdocs.yml; docs/ is its docs_dir, the API pages come from the
