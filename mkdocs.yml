@@ -56,6 +56,7 @@ nav:
       - Your own vehicle from URDF: urdf.md
       - The Eelume: eelume.md
       - The Eelume study: study.md
+      - The study file: study-file.md
       - BlueROV2-Alpha: bluerov2_alpha.md
       - Speed: speed.md
   - API reference:
