@@ -12,6 +12,7 @@ import functools
 import math
 import os
 import subprocess
+from typing import Any
 
 __all__ = ["package_version", "git_commit", "run_metadata", "actuator_metadata"]
 
@@ -93,13 +94,12 @@ def run_metadata(
         meta["simulator"] = simulator
     meta["current"] = current
     if allocator is not None:
-        meta["actuators"] = actuator_metadata(allocator, plant)
-        meta["actuators"]["command_stage"] = command_stage
+        actuators: dict[str, Any] = actuator_metadata(allocator, plant)
+        actuators["command_stage"] = command_stage
         if faults:
-            meta["actuators"]["faults"] = [
-                f.native_spec() if hasattr(f, "native_spec") else repr(f) for f in faults
-            ]
-            meta["actuators"]["tell_allocator"] = bool(tell_allocator)
+            actuators["faults"] = [f.native_spec() if hasattr(f, "native_spec") else repr(f) for f in faults]
+            actuators["tell_allocator"] = bool(tell_allocator)
+        meta["actuators"] = actuators
     if getattr(controller, "rank_transition", "hard") != "hard":
         meta["rank_transition"] = controller.rank_transition
         meta["transition_widths"] = list(controller.transition_widths)

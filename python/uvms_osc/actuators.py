@@ -19,9 +19,12 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ._core import ThrusterAllocator
 
@@ -82,7 +85,7 @@ class ThrusterFault:
     kind: str = "dead"
     value: float = 0.0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if (
             isinstance(self.thruster, bool)
             or not isinstance(self.thruster, int | np.integer)
@@ -104,7 +107,8 @@ class ThrusterFault:
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "value", v)
 
-    def native_spec(self) -> dict:
+    def native_spec(self) -> dict[str, Any]:
+        """The fault as the native loop reads it: ``{"thruster", "t" (s), "kind", "value"}``."""
         return {"thruster": self.thruster, "t": self.t, "kind": self.kind, "value": self.value}
 
     @classmethod
@@ -131,15 +135,18 @@ class ThrusterFault:
         return lower * self.value, upper * self.value
 
 
-def faulted_limits(faults, t: float, dt: float, lower, upper):
+def faulted_limits(
+    faults: Sequence[ThrusterFault], t: float, dt: float, lower: ArrayLike, upper: ArrayLike
+) -> tuple[np.ndarray, np.ndarray, bool]:
     """The limits at time ``t`` under every fault whose time has come (later faults of one
     thruster override earlier ones), and whether any fault acts. As rust/actuators/faults.rs."""
-    lo, hi = np.array(lower, dtype=float), np.array(upper, dtype=float)
+    lower0, upper0 = np.array(lower, dtype=float), np.array(upper, dtype=float)
+    lo, hi = lower0.copy(), upper0.copy()
     any_active = False
     for f in faults:
         if t >= f.t - 1e-9 * dt:
             any_active = True
-            lo[f.thruster], hi[f.thruster] = f.limits(float(lower[f.thruster]), float(upper[f.thruster]))
+            lo[f.thruster], hi[f.thruster] = f.limits(float(lower0[f.thruster]), float(upper0[f.thruster]))
     return lo, hi, any_active
 
 
@@ -154,7 +161,7 @@ class ActuatorLag:
     ``actuator_limits``).
     """
 
-    def __init__(self, model, dt: float):
+    def __init__(self, model: Any, dt: float) -> None:
         self.time_constants = np.asarray(model.actuator_time_constants, dtype=float)
         lower, upper = model.actuator_limits
         self.lower = np.asarray(lower, dtype=float)
@@ -163,9 +170,13 @@ class ActuatorLag:
         self.reset()
 
     def reset(self) -> None:
+        """Back to rest: ``u = 0`` clipped into the limits, (n_actuators,)."""
         self.u = np.minimum(np.maximum(np.zeros(self.gain.size), self.lower), self.upper)
 
-    def update(self, command) -> np.ndarray:
+    def update(self, command: ArrayLike) -> np.ndarray:
+        """One step: the actuator outputs ``u`` (n_actuators,; N for thrusters, N m for joints)
+        after a step under ``command`` (n_actuators,), clipped to the limits.
+        """
         command = np.asarray(command, dtype=float)
         u = np.where(self.gain == 1.0, command, self.u + self.gain * (command - self.u))
         self.u = np.minimum(np.maximum(u, self.lower), self.upper)

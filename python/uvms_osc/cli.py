@@ -279,7 +279,7 @@ def _robustness(args) -> int:
     df = study.run(out=args.out, resume=args.resume)
     n = len(df)
     rank = study.rank_role
-    summary = {
+    summary: dict = {
         "description": f"nominal-model task-priority OSC of study {study.spec.name!r} on random perturbed "
         f"plants; RMS errors over the samples where the {rank} task has full rank ({study.rank_label}); "
         "statistics over the runs whose status is ok",
@@ -352,6 +352,7 @@ def _inspect(args) -> int:
 
 
 def main(argv=None) -> int:
+    """The ``uvms-osc`` command (``reproduce``, ``robustness``, ``animate``); returns the exit status."""
     args = _parser().parse_args(argv)
     if args.command == "inspect":
         return _inspect(args)

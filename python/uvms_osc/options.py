@@ -91,7 +91,7 @@ class RunOptions:
     record: str = "control"
     current: Any = None
     allocator: Any = None
-    faults: tuple = ()
+    faults: tuple[Any, ...] = ()
     tell_allocator: bool = True
     command_stage: str = "hold"
     rank_threshold: float | tuple[float, ...] | None = None

@@ -38,6 +38,7 @@ import csv
 import json
 import os
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -206,7 +207,10 @@ class SimulationResult:
         tasks = []
         for info in meta.pop("tasks"):
             i = info["index"]
-            g = lambda name, i=i: data.get(f"task{i}_{name}")  # noqa: E731
+
+            def g(name: str, i: int = i) -> Any:
+                return data.get(f"task{i}_{name}")
+
             diag = {k[len(f"task{i}_diag_") :]: v for k, v in data.items() if k.startswith(f"task{i}_diag_")}
             tasks.append(
                 TaskRecord(
@@ -291,8 +295,8 @@ class _Layout:
         with_state = self.gsta + [
             i for i in self.other if hasattr(laws[i], "sigma") and hasattr(laws[i], "v")
         ]
-        self._fields = {}
-        self._tasks = [{} for _ in range(r)]
+        self._fields: dict[str, slice] = {}
+        self._tasks: list[dict[str, Any]] = [{} for _ in range(r)]
         off = 0
 
         def put(name, width):
@@ -553,7 +557,7 @@ def simulate(
             else:
                 alloc = stage.allocate(t, xi, tau, None, None)
             held = saturated_allocation(alloc, tau)
-        held_tasks = held
+        held_tasks: bool | list[bool] = held
         if held and lag is not None and allocator.priority == "tasks":
             # the prioritized allocation says which tasks it missed: hold only those
             held_tasks = [task_missed(alloc, out._factors, i, tau) for i in range(len(tasks))]

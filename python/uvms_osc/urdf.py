@@ -325,9 +325,11 @@ def _parse_joint(elem: ET.Element) -> _Joint:
         raise _fail(f"{where}: missing type")
     parent = elem.find("parent")
     child = elem.find("child")
-    if parent is None or not parent.get("link"):
+    parent_link = None if parent is None else parent.get("link")
+    child_link = None if child is None else child.get("link")
+    if not parent_link:
         raise _fail(f"{where}: missing <parent link=...>")
-    if child is None or not child.get("link"):
+    if not child_link:
         raise _fail(f"{where}: missing <child link=...>")
     xyz, rpy = _origin(elem.find("origin"), where)
     axis_elem = elem.find("axis")
@@ -348,9 +350,7 @@ def _parse_joint(elem: ET.Element) -> _Joint:
             "multiplier": _float(mimic_elem.get("multiplier"), f"{where}.mimic.multiplier", 1.0),
             "offset": _float(mimic_elem.get("offset"), f"{where}.mimic.offset", 0.0),
         }
-    return _Joint(
-        name, jtype, parent.get("link"), child.get("link"), xyz, rpy, axis, limit, mimic, None, jtype
-    )
+    return _Joint(name, jtype, parent_link, child_link, xyz, rpy, axis, limit, mimic, None, jtype)
 
 
 # ======================================================================================
@@ -396,7 +396,7 @@ def _load_sidecar(hydrodynamics: Any) -> tuple[dict, str]:
         return dict(hydrodynamics), "hydrodynamics"
     if not isinstance(hydrodynamics, (str, bytes, os.PathLike)):
         raise TypeError(f"hydrodynamics: expected a path, a dict or None, got {type(hydrodynamics).__name__}")
-    path = os.fspath(hydrodynamics)
+    path = os.fsdecode(hydrodynamics)
     if sys.version_info >= (3, 11):
         import tomllib
     else:  # pragma: no cover - Python 3.10
@@ -1442,9 +1442,9 @@ def parse_urdf(
     # Structure: names, types, one parent per link, one root, no loops.
     parent_joint: dict[str, _Joint] = {}
     for j in joints:
-        for role, link in (("parent", j.parent), ("child", j.child)):
-            if link not in bodies:
-                raise _fail(f"joint {j.name!r}: {role} link {link!r} is not defined")
+        for role, name in (("parent", j.parent), ("child", j.child)):
+            if name not in bodies:
+                raise _fail(f"joint {j.name!r}: {role} link {name!r} is not defined")
         if j.type in ("prismatic", "planar", "floating"):
             hint = (
                 " (the root link is already the floating base; remove the world link and this joint)"
@@ -2086,7 +2086,7 @@ def _toml_value(v: Any) -> str:
     if isinstance(v, (int, np.integer)):
         return str(int(v))
     if isinstance(v, (float, np.floating)):
-        return _fmt(v)
+        return _fmt(float(v))
     if isinstance(v, Mapping):
         return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
     return "[" + ", ".join(_toml_value(x) for x in v) + "]"

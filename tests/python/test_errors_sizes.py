@@ -72,12 +72,21 @@ def _controller_new(study, **override):
 
 
 def _allocate(study, **override):
+    """A prioritized allocation (``priority="tasks"``), so the levels' arrays are checked too:
+    the base task's Jacobian and the plant's ``M^-1``."""
     _, plant, _ = study
-    alloc = _core.ThrusterAllocator(plant)
+    alloc = _core.ThrusterAllocator(plant, priority="tasks")
     xi, _ = _state(plant)
-    values = {"xi": xi, "tau": np.zeros(plant.nv)}
+    values = {
+        "xi": xi,
+        "tau": np.zeros(plant.nv),
+        "mass_inverse": np.linalg.inv(plant.mass_matrix(xi)),
+        "jacobians[0]": plant.frame_jacobian(xi, "base"),
+    }
     values.update(override)
-    return alloc.allocate(values["xi"], values["tau"])
+    return alloc.allocate(
+        values["xi"], values["tau"], jacobians=[values["jacobians[0]"]], mass_inverse=values["mass_inverse"]
+    )
 
 
 def _allocator_new(study, **override):
@@ -132,7 +141,10 @@ TABLE = {
         {"xi": NQ, "zeta": NV, "accelerations[1]": lambda m: 6},
     ),
     "ThrusterAllocator.__new__": (_allocator_new, {"weights": NV}),
-    "ThrusterAllocator.allocate": (_allocate, {"xi": NQ, "tau": NV}),
+    "ThrusterAllocator.allocate": (
+        _allocate,
+        {"xi": NQ, "tau": NV, "mass_inverse": lambda m: m.nv**2, "jacobians[0]": lambda m: 6 * m.nv},
+    ),
     "Simulator.__new__": (_simulator, {"xi0": NQ, "zeta0": NV, "current": lambda m: 3}),
 }
 #: Public entries with no array argument (properties, documents, counts).
@@ -146,7 +158,7 @@ NO_ARRAYS = {
         "dims", "model", "model_estimate", "rank_thresholds", "rank_transition", "tasks",
         "transition_widths",
     },
-    "ThrusterAllocator": {"limits", "model", "n_actuators", "regularization", "weights"},
+    "ThrusterAllocator": {"limits", "model", "n_actuators", "priority", "regularization", "weights"},
     "Simulator": {"k", "n_steps", "reset", "result", "run", "status", "step", "t", "xi", "zeta"},
 }  # fmt: skip
 

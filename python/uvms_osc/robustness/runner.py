@@ -304,7 +304,9 @@ def run_chunk(context: dict, runs: list, threads: int | None = 1) -> tuple[list,
         sc, controller, options, info, rank_task = _setup(context, estimate)
     except Exception as exc:  # noqa: BLE001 - every run of the chunk reports it
         return [_failed_row(run, _error_status(exc), metrics) for run in runs], {}
-    sims, slots, rows = [], [], []
+    sims: list = []
+    slots: list[int] = []
+    rows: list[dict | None] = []
     for run in runs:
         try:
             plant = Model.from_dict(run["plant"])
@@ -507,6 +509,7 @@ class Study:
     # ------------------------------------------------------------------------ the work
     @property
     def n_runs(self) -> int:
+        """The rows of the table: ``len(scales) * cases * len(laws)``."""
         return len(self.scales) * self.cases * len(self.laws)
 
     @property
@@ -539,6 +542,8 @@ class Study:
         runs to leave out (a resume's finished rows); a case with nothing left is not
         sampled."""
         keep = _as_key_test(self.keep_runs)
+        spec = self.controller_spec
+        assert spec is not None  # __post_init__ sets it
         for scale in self.scales:
             for case in range(self.cases):
                 laws = [law for law in self.laws if skip is None or not skip(scale, case, law)]
@@ -727,7 +732,7 @@ class Study:
             client = Client(cluster)
         else:
             client = Client(self.scheduler)
-        futures = {}  # in flight: future -> its chunk
+        futures: dict = {}  # in flight: future -> its chunk
         try:
             size = self.chunk_size or 8
             # The context goes with every task (a few kB), not scattered once: a scattered

@@ -107,6 +107,9 @@ class Table1:
     name: ClassVar[str] = "table1"
 
     def apply(self, sample: PlantSample, rng: np.random.Generator, scale: float) -> None:
+        """Perturb ``sample`` in place at ``scale`` (0: unchanged), drawing from ``rng`` (this
+        family's own stream of the case), and record the drawn factors in ``sample.factors``.
+        """
         links = sample.spec["links"]
         names = [link["name"] for link in links]
         if tuple(names) != eelume.LINK_NAMES:
@@ -139,6 +142,9 @@ class Restoring:
     name: ClassVar[str] = "restoring"
 
     def apply(self, sample: PlantSample, rng: np.random.Generator, scale: float) -> None:
+        """Perturb ``sample`` in place at ``scale`` (0: unchanged), drawing from ``rng`` (this
+        family's own stream of the case), and record the drawn factors in ``sample.factors``.
+        """
         for link in sample.spec["links"]:
             u_v, u_x, u_z = rng.uniform(-1.0, 1.0, size=3)
             f_v = 1.0 + self.volume_fraction * scale * u_v
@@ -161,6 +167,9 @@ class Current:
     name: ClassVar[str] = "current"
 
     def apply(self, sample: PlantSample, rng: np.random.Generator, scale: float) -> None:
+        """Perturb ``sample`` in place at ``scale`` (0: unchanged), drawing from ``rng`` (this
+        family's own stream of the case), and record the drawn factors in ``sample.factors``.
+        """
         u, psi = rng.uniform(0.0, 1.0), rng.uniform(0.0, 2.0 * np.pi)
         speed = self.max_speed * scale * u
         v_c = [speed * float(np.cos(psi)), speed * float(np.sin(psi)), 0.0]
@@ -202,6 +211,9 @@ class SpecPerturbation:
     name: ClassVar[str] = "generic"
 
     def apply(self, sample: PlantSample, rng: np.random.Generator, scale: float) -> None:
+        """Perturb ``sample`` in place at ``scale`` (0: unchanged), drawing from ``rng`` (this
+        family's own stream of the case), and record the drawn factors in ``sample.factors``.
+        """
         for link in sample.spec["links"]:
             u = rng.uniform(-1.0, 1.0, size=4)
             f_a, f_d, f_v, f_c = (
@@ -283,6 +295,8 @@ class DofFactors:
         object.__setattr__(self, "factors", tuple(norm))
 
     def apply(self, sample: PlantSample, rng: np.random.Generator, scale: float) -> None:
+        """Scale each named quantity of ``sample`` per degree of freedom by
+        ``factor ** (scale u)``, ``u`` uniform in [-1, 1] drawn from ``rng`` (``_factor``)."""
         c = {}
         for q, pert in self.factors:
             u = rng.uniform(-1.0, 1.0, size=6)
@@ -364,6 +378,9 @@ class ThrusterFaultFamily:
     name: ClassVar[str] = "thruster_fault"
 
     def apply(self, sample: PlantSample, rng: np.random.Generator, scale: float) -> None:
+        """Draw which thruster fails and when (uniform in ``[t_min, t_max]`` s) from ``rng``;
+        ``scale`` is the severity: >= 1 a dead thruster, in (0, 1) a weak one at ``1 - scale``
+        of its limits, <= 0 no fault (the draws are still recorded in ``sample.factors``)."""
         from ..actuators import ThrusterFault
 
         n = len(sample.spec.get("thrusters") or [])

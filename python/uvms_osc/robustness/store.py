@@ -176,6 +176,7 @@ class CampaignStore:
         self._file = open(journal, "a")
 
     def path(self, *parts) -> str:
+        """A path inside the campaign directory."""
         return os.path.join(self.out, *parts)
 
     def _read_journal(self, journal: str) -> None:
@@ -218,6 +219,7 @@ class CampaignStore:
             self.done[(float(r["scale"]), int(r["case"]), str(r["law"]))] = r
 
     def close(self) -> None:
+        """Close the journal (its rows are already flushed)."""
         if self._file is not None:
             self._file.close()
             self._file = None

@@ -10,6 +10,9 @@ and the tests still import this module; it stays until they port to the study en
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+from typing import Any, cast
+
 from ..studies import load as _load
 from ..studies import scenario as _scenario
 from ..studies.build import Scenario
@@ -52,8 +55,13 @@ EE_PULL_START = float(_EE["pull_start"])
 EE_PULL_END = float(_EE["pull_end"])
 EE_FAR_DISTANCE = float(_EE["far_distance"])
 STUDY_RANK_THRESHOLD = _SPEC.run.rank_threshold
-STUDY_TRANSITION_WIDTHS = tuple(_SPEC.run.transition_width)
+STUDY_TRANSITION_WIDTHS = tuple(cast(Iterable[float], _SPEC.run.transition_width))
 STUDY_ALLOCATION_REGULARIZATION = _SPEC.allocation["regularization"]
+
+
+def _laws(kind: str) -> list:
+    none: Any = None  # a scenario built only for its laws: no state, no threshold
+    return Scenario([], [], none, none, 0.0, 0.0, none, law_sets=_SPEC.laws, roles=_SPEC.roles).laws(kind)
 
 
 def study_tasks() -> list:
@@ -62,14 +70,19 @@ def study_tasks() -> list:
 
 
 def pd_laws() -> list:
-    return Scenario([], [], None, None, 0.0, 0.0, None, law_sets=_SPEC.laws, roles=_SPEC.roles).laws("pd")
+    """Fresh PD laws of the study (eelume.md): ``KP``, ``KD`` (1/s^2, 1/s) on the base and
+    end-effector poses, joint damping ``KD_JOINTS`` (1/s).
+    """
+    return _laws("pd")
 
 
 def gsta_laws() -> list:
-    return Scenario([], [], None, None, 0.0, 0.0, None, law_sets=_SPEC.laws, roles=_SPEC.roles).laws("gsta")
+    """Fresh GSTA laws (``GSTA_GAINS``) on the base and end-effector poses, and the joint damping PD."""
+    return _laws("gsta")
 
 
 def base_trajectory(waypoints=BASE_WAYPOINTS) -> MinJerkWaypoints:
+    """The base's minimum-jerk reference through ``waypoints``: ``(t [s], position [m], rpy [rad])`` each."""
     return MinJerkWaypoints([w[0] for w in waypoints], [w[1] for w in waypoints], [w[2] for w in waypoints])
 
 

@@ -57,10 +57,15 @@ def model_dict(table: dict, path: str) -> dict:
 
 
 def _model(d: dict, backend: str, path: str):
+    Model: Any
     if backend == "reference":
-        from ..reference import Model  # the NumPy oracle, loaded for this choice only
+        from ..reference import Model as NumPyModel  # the NumPy oracle, loaded for this choice only
+
+        Model = NumPyModel
     else:
-        from .._core import Model
+        from .._core import Model as CoreModel
+
+        Model = CoreModel
     try:
         return Model.from_dict(d)
     except (ValueError, TypeError, KeyError) as e:

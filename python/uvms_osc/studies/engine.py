@@ -118,10 +118,15 @@ def _backend(backend: str) -> str:
 
 
 def _controller(backend: str, estimate, tasks, options):
+    Controller: Any
     if backend == "reference":
-        from ..reference.controller import TaskPriorityController as Controller
+        from ..reference.controller import TaskPriorityController as NumPyController
+
+        Controller = NumPyController
     else:
-        from .._core import TaskPriorityController as Controller
+        from .._core import TaskPriorityController as CoreController
+
+        Controller = CoreController
     if (options.rank_transition or "hard") == "hard":
         return Controller(estimate, tasks, rank_threshold=_threshold(options))
     extra = (
@@ -610,7 +615,7 @@ def animations(spec: StudySpec, results: dict, out_dir: str, estimate) -> list:
         res = results[name]
         dt = float(res.t[1] - res.t[0]) if res.t.size > 1 else spec.run.dt
         path = os.path.join(out_dir, f"{name}.gif")
-        extra = {} if a["box"] is None else {"base_box": tuple(a["box"])}
+        extra: dict[str, Any] = {} if a["box"] is None else {"base_box": tuple(a["box"])}
         write_animation(
             res,
             estimate,

@@ -58,6 +58,7 @@ class Context:
 
     @property
     def frame(self) -> str:
+        """The referenced task's frame; a task without one is a ValueError naming ``references.<role>``."""
         frame = self.task.get("frame")
         if frame is None:
             raise ValueError(f"references.{self.role}: the task ({self.task['kind']}) has no frame")

@@ -16,6 +16,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import os
+import sys
 from collections.abc import Mapping, Sequence
 from importlib import resources
 from typing import Any
@@ -82,7 +83,7 @@ def shipped(name: str) -> str:
     key = name.replace("-", "_")
     if key not in SHIPPED:
         raise ValueError(f"study: unknown shipped study {name!r} (shipped: {', '.join(sorted(SHIPPED))})")
-    return str(resources.files(__package__).joinpath("data", SHIPPED[key]))
+    return str(resources.files(__package__).joinpath("data").joinpath(SHIPPED[key]))
 
 
 def resolve_path(value: str, base_dir: str | None) -> str:
@@ -115,10 +116,10 @@ def merge(base: dict, over: Mapping) -> dict:
 
 
 def _toml_loads(text: str, path: str) -> dict:
-    try:
+    if sys.version_info >= (3, 11):
         import tomllib
-    except ModuleNotFoundError:  # Python 3.10
-        import tomli as tomllib  # type: ignore[no-redef]
+    else:  # Python 3.10
+        import tomli as tomllib
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
@@ -275,6 +276,7 @@ class StudySpec:
 
     @property
     def law_names(self) -> list[str]:
+        """The names of the study's law sets (e.g. ``["pd", "gsta"]``), in file order."""
         return list(self.laws)
 
     # --- plain data ----------------------------------------------------------------------
@@ -444,7 +446,7 @@ def _validate(data: dict, base_dir: str | None, source: str | None) -> StudySpec
     raw_tasks = data["tasks"]
     if not isinstance(raw_tasks, list) or not raw_tasks:
         raise TypeError("tasks: expected a non-empty array of tables ([[tasks]])")
-    tasks = []
+    tasks: list[dict[str, Any]] = []
     for i, t in enumerate(raw_tasks):
         p = f"tasks[{i}]"
         t = _table(t, p)
