@@ -29,6 +29,12 @@ pub struct Data {
     pub tmp: DVector<f64>,
     /// Integrator scratch: `6 (nq + nv)` numbers (RK4 stages and the trial state).
     pub integ: Vec<f64>,
+    /// `K_i = d(D_i(nu_r) nu_r)/d nu_r` per link (6 x 6, link axes; zero without damping),
+    /// then their composites (`damping_derivative`).
+    pub Kd: Vec<M6>,
+    /// `H = dD(zeta) zeta/d zeta = -dQ/dzeta`, nv x nv, the generalized damping derivative;
+    /// the implicit step overwrites it with its iteration matrix `M + h H`.
+    pub H: DMatrix<f64>,
 }
 
 impl Data {
@@ -47,6 +53,8 @@ impl Data {
             n: DVector::zeros(nv),
             tmp: DVector::zeros(nv),
             integ: vec![0.0; 6 * (model.nq + nv)],
+            Kd: vec![M6::zeros(); nb],
+            H: DMatrix::zeros(nv, nv),
         }
     }
 }

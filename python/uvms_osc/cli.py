@@ -45,7 +45,7 @@ def _parser() -> argparse.ArgumentParser:
         default="auto",
         help="model/controller implementation (auto = rust, the compiled core)",
     )
-    r.add_argument("--integrator", choices=("euler", "rk4", "euler_exp"), default="euler")
+    r.add_argument("--integrator", choices=("euler", "rk4", "euler_exp", "implicit"), default="euler")
     r.add_argument(
         "--runs",
         default="pd,gsta,pd_perfect,gsta_perfect",

@@ -12,6 +12,11 @@ RK4's stages (slightly off the unit sphere) are well defined.
   state at the start of the step; then ``q /= |q|``.
 - ``"rk4"``: classic RK4 on ``(xi, zeta)``; ``q /= |q|`` at the end only.
 - ``"euler_exp"``: as euler, but ``p += dt R_IB v`` and ``q <- q ⊗ exp(dt w / 2)``.
+- ``"implicit"``: linearly implicit in the damping (MuJoCo's ``implicitfast``):
+  ``zeta+ = zeta + dt (M + dt H)^-1 (tau - n)`` with ``H = d(D zeta)/d zeta`` the damping
+  derivative (on the velocity relative to the current), then the exponential-map update of
+  ``euler_exp`` with the new velocity ``zeta+``. Needs ``mass_matrix``, ``bias_forces`` and
+  ``damping_derivative`` of the model.
 
 ``xi_dot = [R_IB v; T_q(q) w; theta_dot]`` with ``T_q = 1/2 [-e^T; eta I + S(e)]`` (eq. 2).
 """
@@ -30,6 +35,7 @@ __all__ = [
     "euler_step",
     "rk4_step",
     "euler_exp_step",
+    "implicit_step",
     "step",
 ]
 
@@ -79,6 +85,32 @@ def rk4_step(model, xi, zeta, tau, dt, current=None):
     return normalize_quaternion(xi_new), zeta_new
 
 
+def _exp_map(xi, zeta, dt):
+    q = xi[3:7] / np.linalg.norm(xi[3:7])
+    v, w = zeta[0:3], zeta[3:6]
+    xi_new = np.array(xi, dtype=float)
+    xi_new[0:3] = xi[0:3] + dt * (quat.to_matrix(q) @ v)
+    xi_new[3:7] = quat.multiply_vector_form(q, quat.exp(dt * w))  # quat.exp(r) is exp(r / 2)
+    xi_new[7:] = xi[7:] + dt * zeta[6:]
+    return normalize_quaternion(xi_new)
+
+
+def implicit_step(model, xi, zeta, tau, dt, current=None):
+    """Linearly implicit Euler in the damping: ``(M + dt H) (zeta+ - zeta) = dt (tau - n)``.
+
+    ``n`` is the bias of eq. (1b) and ``H = d(D zeta)/d zeta`` the damping derivative, both
+    at the start of the step (``q / |q|``); the configuration then follows by the
+    exponential map with ``zeta+``. The Coriolis derivative is dropped (design.md).
+    """
+    xi = normalize_quaternion(xi)
+    kw = {} if current is None else {"current": current}
+    M = model.mass_matrix(xi)
+    n = model.bias_forces(xi, zeta, **kw)
+    H = model.damping_derivative(xi, zeta, **kw)
+    zeta_new = zeta + dt * np.linalg.solve(M + dt * H, np.asarray(tau, dtype=float) - n)
+    return _exp_map(xi, zeta_new, dt), zeta_new
+
+
 def euler_exp_step(model, xi, zeta, tau, dt, current=None):
     """Euler with the exact attitude update for a constant body rate.
 
@@ -96,7 +128,7 @@ def euler_exp_step(model, xi, zeta, tau, dt, current=None):
 
 
 #: integrator name -> step function ``(model, xi, zeta, tau, dt) -> (xi, zeta)``.
-METHODS = {"euler": euler_step, "rk4": rk4_step, "euler_exp": euler_exp_step}
+METHODS = {"euler": euler_step, "rk4": rk4_step, "euler_exp": euler_exp_step, "implicit": implicit_step}
 #: The integrator names, as the ``integrator=`` arguments accept them.
 INTEGRATORS = tuple(METHODS)
 

@@ -12,25 +12,38 @@ use crate::model::Model;
 use crate::spatial::{inertia_times_subspace, subspace_dot};
 
 pub fn crba(model: &Model, data: &mut Data) {
-    let nb = model.n_links();
-    let nv = model.nv;
-    for i in 0..nb {
+    for i in 0..model.n_links() {
         data.Ic[i] = model.links[i].inertia;
     }
+    composite_matrix(model, &data.X_P, &mut data.Ic, &mut data.M);
+}
+
+/// `M = sum_i J_i^T Ic_i J_i` (nv x nv, `J_i` the body Jacobian of link i) for symmetric
+/// per-link 6 x 6 matrices given in `Ic` (link axes; only their upper triangles are read, and
+/// `Ic` is overwritten by the composites). [`crba`] calls it with the link inertias; the
+/// linearly implicit step with the damping derivatives (`damping_derivative`).
+pub fn composite_matrix(
+    model: &Model,
+    X_P: &[crate::spatial::Xform],
+    Ic: &mut [crate::spatial::M6],
+    M: &mut nalgebra::DMatrix<f64>,
+) {
+    let nb = model.n_links();
+    let nv = model.nv;
     // Only the upper triangles of the composite inertias are kept up to date (every read
     // below goes through `upper`).
     for i in (1..nb).rev() {
         let p = model.links[i].parent;
-        let (head, tail) = data.Ic.split_at_mut(i);
-        data.X_P[i].add_inertia_to_parent_upper(model.links[i].joint, &tail[0], &mut head[p]);
+        let (head, tail) = Ic.split_at_mut(i);
+        X_P[i].add_inertia_to_parent_upper(model.links[i].joint, &tail[0], &mut head[p]);
     }
     // Column-major nv x nv; every index below is `r + nv c` with r, c < nv (the base block,
     // and `Model::dof(i) = 5 + i < nv` for i < nb), so the one check here covers them all.
-    let M = data.M.as_mut_slice();
+    let M = M.as_mut_slice();
     assert!(M.len() == nv * nv && nv == 5 + nb, "crba: M is not nv x nv");
-    assert!(data.X_P.len() == nb && data.Ic.len() == nb, "crba: Data of another model");
+    assert!(X_P.len() == nb && Ic.len() == nb, "crba: Data of another model");
     let at = |r: usize, c: usize| r + nv * c;
-    let Ic0 = &data.Ic[0];
+    let Ic0 = &Ic[0];
     for c in 0..6 {
         for r in 0..6 {
             // SAFETY: r, c < 6 <= nv.
@@ -41,14 +54,14 @@ pub fn crba(model: &Model, data: &mut Data) {
         let (axis, kind) = (&model.links[i].axis, model.links[i].joint);
         let di = Model::dof(i);
         // F = Ic_i S_i, S_i = [0; axis].
-        let mut F = inertia_times_subspace(kind, axis, &data.Ic[i]);
+        let mut F = inertia_times_subspace(kind, axis, &Ic[i]);
         // SAFETY (all writes below): di, dj = 5 + link index < nv, r < 6.
         unsafe { *M.get_unchecked_mut(at(di, di)) = subspace_dot(kind, axis, &F) };
         let mut j = i;
         loop {
             // SAFETY: j < nb = X_P.len() = links.len(): it starts at i < nb and moves to
             // parents, which `Model::new` put before their children.
-            let (X, link) = unsafe { (data.X_P.get_unchecked(j), model.links.get_unchecked(j)) };
+            let (X, link) = unsafe { (X_P.get_unchecked(j), model.links.get_unchecked(j)) };
             F = X.force_to_parent_by(link.joint, &F);
             j = link.parent;
             if j == 0 {

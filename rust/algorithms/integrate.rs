@@ -1,6 +1,11 @@
 //! One integration step of `(xi, zeta)` under a constant `tau` (design.md, "Integration").
-//! `Euler` is the seed's ODE1. The quaternion is renormalised after every step.
-use crate::algorithms::{configuration_rate, forward_dynamics_in};
+//! `Euler` is the seed's ODE1; `Implicit` the linearly implicit step for stiff damping.
+//! The quaternion is renormalised after every step.
+use crate::algorithms::dynamics::cholesky_in_place;
+use crate::algorithms::{
+    configuration_rate, crba, damping_derivative, forward_dynamics_in, forward_kinematics, rnea_in,
+    solve_mass_matrix, Terms,
+};
 use crate::data::Data;
 use crate::error::{Error, Result};
 use crate::hydro::current::Flow;
@@ -15,6 +20,10 @@ pub enum Integrator {
     EulerExp,
     /// Classic fourth-order Runge–Kutta.
     Rk4,
+    /// Linearly implicit Euler in the damping (MuJoCo's `implicitfast`):
+    /// `zeta+ = zeta + h (M + h H)^-1 (tau - n)`, `H = dD(zeta) zeta / dzeta`
+    /// (`damping_derivative`); the configuration follows by the exponential map with `zeta+`.
+    Implicit,
 }
 
 impl std::str::FromStr for Integrator {
@@ -24,8 +33,9 @@ impl std::str::FromStr for Integrator {
             "euler" => Ok(Integrator::Euler),
             "euler_exp" => Ok(Integrator::EulerExp),
             "rk4" => Ok(Integrator::Rk4),
+            "implicit" => Ok(Integrator::Implicit),
             other => Err(Error::Input(format!(
-                "integrator: unknown '{other}' (expected 'euler', 'euler_exp' or 'rk4')"
+                "integrator: unknown '{other}' (expected 'euler', 'euler_exp', 'rk4' or 'implicit')"
             ))),
         }
     }
@@ -35,6 +45,22 @@ fn normalize_quat(xi: &mut [f64]) {
     let n = (xi[3] * xi[3] + xi[4] * xi[4] + xi[5] * xi[5] + xi[6] * xi[6]).sqrt();
     for k in 3..7 {
         xi[k] /= n;
+    }
+}
+
+/// `p += dt R_IB v ; q <- q ⊗ exp(dt w / 2) ; theta += dt theta_dot` for the velocity `zeta`.
+fn exp_map_update(model: &Model, xi: &mut [f64], zeta: &[f64], dt: f64) {
+    let q0 = unit_quat(&xi[3..7]);
+    let R = quat_to_rot(&q0);
+    let v = R * V3::new(zeta[0], zeta[1], zeta[2]);
+    for k in 0..3 {
+        xi[k] += dt * v[k];
+    }
+    let dq = quat_exp(&[dt * zeta[3], dt * zeta[4], dt * zeta[5]]);
+    let q = quat_mul(&q0, &dq);
+    xi[3..7].copy_from_slice(&q);
+    for k in 0..model.n_joints {
+        xi[7 + k] += dt * zeta[6 + k];
     }
 }
 
@@ -88,6 +114,28 @@ fn step_with(
     nv: usize,
 ) -> Result<()> {
     match method {
+        Integrator::Implicit => {
+            // (M + h H) (zeta+ - zeta) = h (tau - n(xi, zeta)): one Cholesky solve.
+            let rhs = &mut s[..nv];
+            forward_kinematics(model, data, xi);
+            crba(model, data);
+            let mut n = std::mem::replace(&mut data.n, nalgebra::DVector::zeros(0));
+            rnea_in(model, data, zeta, None, Terms::ALL, flow, n.as_mut_slice());
+            for i in 0..nv {
+                rhs[i] = tau[i] - n[i];
+            }
+            data.n = n;
+            damping_derivative(model, data, flow); // data.V from rnea_in
+            for (hk, mk) in data.H.as_mut_slice().iter_mut().zip(data.M.as_slice()) {
+                *hk = mk + dt * *hk;
+            }
+            cholesky_in_place(&data.H, &mut data.L)?;
+            solve_mass_matrix(&data.L, rhs);
+            for k in 0..nv {
+                zeta[k] += dt * rhs[k];
+            }
+            exp_map_update(model, xi, zeta, dt);
+        }
         Integrator::Euler | Integrator::EulerExp => {
             let (xd, rest) = s.split_at_mut(nq);
             let zd = &mut rest[..nv];
@@ -98,19 +146,7 @@ fn step_with(
                     xi[k] += dt * xd[k];
                 }
             } else {
-                // p += dt R_IB v ; q <- q ⊗ exp(dt w / 2) ; theta += dt theta_dot.
-                let q0 = unit_quat(&xi[3..7]);
-                let R = quat_to_rot(&q0);
-                let v = R * V3::new(zeta[0], zeta[1], zeta[2]);
-                for k in 0..3 {
-                    xi[k] += dt * v[k];
-                }
-                let dq = quat_exp(&[dt * zeta[3], dt * zeta[4], dt * zeta[5]]);
-                let q = quat_mul(&q0, &dq);
-                xi[3..7].copy_from_slice(&q);
-                for k in 0..model.n_joints {
-                    xi[7 + k] += dt * zeta[6 + k];
-                }
+                exp_map_update(model, xi, zeta, dt);
             }
             for k in 0..nv {
                 zeta[k] += dt * zd[k];

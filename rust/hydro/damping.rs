@@ -1,7 +1,7 @@
 //! Damping wrenches `D(nu) nu` of one link, at its origin in link axes (eelume.md, "Damping,
 //! per link"; api.md damping forms).
 use crate::error::{Error, Result};
-use crate::spatial::V6;
+use crate::spatial::{M6, V6};
 use crate::spec::DampingSpec;
 
 #[derive(Clone, Debug)]
@@ -141,6 +141,76 @@ impl Damping {
             }
         }
     }
+
+    /// `K = d(D(nu) nu)/d nu` (6 x 6, link axes), the derivative of [`Damping::wrench`] with
+    /// respect to the link body velocity, for the linearly implicit step (design.md,
+    /// "Integration"). Every form here is the gradient of a dissipation potential, so `K` is
+    /// symmetric positive semidefinite: `d(|x| x)/dx = 2 |x|`; the crossflow strip force
+    /// `c(x) u(x)`, `u = (v + x r, w - x q)`, `c = |u|`, has `d(c u)/du = c I + u u^T / c`
+    /// (taken as `c I = 0` where `c = 0`), carried by `B(x)^T (.) B(x)` on the same trapezoid
+    /// nodes and weights as the wrench; the linear part is its constant symmetric matrix.
+    pub fn derivative(&self, nu: &V6) -> M6 {
+        match self {
+            Damping::SlenderCylinder { k_u, k_p, k_c, segments, k_l, beta, gamma_r2, length } => {
+                let (u, v, w, p, q, r) = (nu[0], nu[1], nu[2], nu[3], nu[4], nu[5]);
+                let l = *length;
+                let n = *segments;
+                let h = l / n as f64;
+                // Weighted sums of G = c I + u u^T / c and of x G, x^2 G over the nodes.
+                let mut s = [[0.0f64; 3]; 3]; // s[power of x][g11, g12, g22]
+                for k in 0..=n {
+                    let x = k as f64 * h;
+                    let wt = if k == 0 || k == n { 0.5 * h } else { h };
+                    let (vy, vz) = (v + x * r, w - x * q);
+                    let c = (vy * vy + vz * vz).sqrt();
+                    if !(c > 0.0) {
+                        continue;
+                    }
+                    let g = [c + vy * vy / c, vy * vz / c, c + vz * vz / c];
+                    let mut xp = wt;
+                    for sp in s.iter_mut() {
+                        for (a, b) in sp.iter_mut().zip(g) {
+                            *a += xp * b;
+                        }
+                        xp *= x;
+                    }
+                }
+                let kc = *k_c;
+                let [a0, a1, a2] = s.map(|t| t.map(|x| kc * x));
+                let mut K = M6::zeros();
+                // Indices (1, 2, 4, 5) = (v, w, q, r); B = [[1, 0, 0, x], [0, 1, -x, 0]].
+                let put = |K: &mut M6, i: usize, j: usize, x: f64| {
+                    K[(i, j)] += x;
+                    if i != j {
+                        K[(j, i)] += x;
+                    }
+                };
+                put(&mut K, 1, 1, a0[0]);
+                put(&mut K, 1, 2, a0[1]);
+                put(&mut K, 2, 2, a0[2]);
+                put(&mut K, 1, 4, -a1[1]);
+                put(&mut K, 1, 5, a1[0]);
+                put(&mut K, 2, 4, -a1[2]);
+                put(&mut K, 2, 5, a1[1]);
+                put(&mut K, 4, 4, a2[2]);
+                put(&mut K, 4, 5, -a2[1]);
+                put(&mut K, 5, 5, a2[0]);
+                // Surge and roll (quadratic plus linear), then the linear sway/heave block.
+                K[(0, 0)] += 2.0 * k_u * u.abs() + k_l * beta;
+                K[(3, 3)] += 2.0 * k_p * p.abs() + k_l * gamma_r2;
+                put(&mut K, 1, 1, *k_l);
+                put(&mut K, 2, 2, *k_l);
+                put(&mut K, 1, 5, 0.5 * k_l * l);
+                put(&mut K, 2, 4, -0.5 * k_l * l);
+                put(&mut K, 4, 4, k_l * l * l / 3.0);
+                put(&mut K, 5, 5, k_l * l * l / 3.0);
+                K
+            }
+            Damping::Diagonal { linear, quadratic } => {
+                M6::from_diagonal(&V6::from_fn(|i, _| linear[i] + 2.0 * quadratic[i] * nu[i].abs()))
+            }
+        }
+    }
 }
 
 #[cfg(test)]
@@ -163,6 +233,53 @@ mod tests {
             out[3] += s * x * vy;
         }
         out.map(|x| k_c * x)
+    }
+
+    /// `derivative` against central differences of `wrench`, both forms, at velocities
+    /// where every strip speed is nonzero (the wrench is smooth there).
+    #[test]
+    fn derivative_is_the_jacobian_of_the_wrench() {
+        let forms = [
+            DampingSpec::SlenderCylinder {
+                radius: 0.1,
+                length: 0.7,
+                c_d1: 0.2,
+                c_d4: 0.3,
+                c_dc: 1.1,
+                c_dl: 0.05,
+                beta: 0.4,
+                gamma: 0.6,
+                segments: 10,
+            },
+            DampingSpec::Diagonal {
+                linear: [1.0, 2.0, 3.0, 0.1, 0.2, 0.3],
+                quadratic: [4.0, 5.0, 6.0, 0.4, 0.5, 0.6],
+            },
+        ];
+        for spec in &forms {
+            let d = Damping::new(spec, 1025.0, "links[1].damping").unwrap();
+            for nu in [V6::new(0.3, -0.2, 0.4, 0.1, 0.5, -0.6), V6::new(-1.0, 0.35, 0.1, -0.2, 0.05, -1.0)] {
+                let K = d.derivative(&nu);
+                let h = 1e-6;
+                for j in 0..6 {
+                    let mut p = nu;
+                    let mut m = nu;
+                    p[j] += h;
+                    m[j] -= h;
+                    let col = (d.wrench(&p) - d.wrench(&m)) / (2.0 * h);
+                    for i in 0..6 {
+                        let scale = K.amax().max(1.0);
+                        assert!(
+                            (K[(i, j)] - col[i]).abs() <= 1e-6 * scale,
+                            "K[{i},{j}] = {} vs {}",
+                            K[(i, j)],
+                            col[i]
+                        );
+                    }
+                }
+                assert!((K - K.transpose()).amax() <= 1e-15 * K.amax());
+            }
+        }
     }
 
     #[test]

@@ -184,6 +184,31 @@ impl PyModel {
         Ok(mat_out(py, &M))
     }
 
+    /// `d(D(theta, zeta) zeta)/d zeta`, (nv, nv): the derivative of the damping forces with
+    /// respect to the generalized velocity, on the velocity relative to `current` (as for
+    /// `bias_forces`); symmetric positive semidefinite. The implicit integrator's `H`.
+    #[pyo3(signature = (xi, zeta, current = None))]
+    fn damping_derivative<'py>(
+        &self,
+        py: Python<'py>,
+        xi: &Bound<'py, PyAny>,
+        zeta: &Bound<'py, PyAny>,
+        current: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let flow = flow_arg(current)?;
+        let m = &*self.model;
+        let (xi, zeta) = (xi_arg(xi, m.nq)?, vec_arg(zeta, "zeta", m.nv)?);
+        let (xi, zeta) = (xi.as_slice()?, zeta.as_slice()?);
+        let H = native(py, || {
+            let mut d = self.data();
+            alg::forward_kinematics(m, &mut d, xi);
+            alg::forward_velocity(m, &mut d, zeta);
+            alg::damping_derivative(m, &mut d, flow.as_ref());
+            d.H.clone()
+        })?;
+        Ok(mat_out(py, &H))
+    }
+
     /// `C(theta, zeta) zeta`, rigid body plus added mass, (nv,).
     fn coriolis_forces<'py>(
         &self,
@@ -389,7 +414,7 @@ impl PyModel {
     }
 
     /// One integration step under constant `tau`: returns the new `(xi, zeta)`.
-    /// `integrator` is "euler" (the paper's ODE1), "euler_exp" or "rk4"; `current` (as for
+    /// `integrator` is "euler" (the paper's ODE1), "euler_exp", "rk4" or "implicit"; `current` (as for
     /// `bias_forces`) is held over the step.
     #[pyo3(signature = (xi, zeta, tau, dt, integrator = "euler", current = None))]
     #[allow(clippy::too_many_arguments)]

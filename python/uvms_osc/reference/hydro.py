@@ -19,6 +19,8 @@ __all__ = [
     "buoyancy_wrench",
     "slender_cylinder_damping",
     "diagonal_damping",
+    "slender_cylinder_damping_derivative",
+    "diagonal_damping_derivative",
     "trapezoid_weights",
 ]
 
@@ -148,3 +150,58 @@ def slender_cylinder_damping(
 def diagonal_damping(nu: np.ndarray, linear: np.ndarray, quadratic: np.ndarray) -> np.ndarray:
     """Fossen-style ``D(nu) nu = diag(linear) nu + diag(quadratic) |nu| nu``, at the link origin."""
     return linear * nu + quadratic * np.abs(nu) * nu
+
+
+# --------------------------------------------------------------------------------------
+# Damping derivatives d(D(nu) nu)/d nu (the implicit integrator; design.md "Integration")
+# --------------------------------------------------------------------------------------
+def slender_cylinder_damping_derivative(
+    nu: np.ndarray,
+    *,
+    rho: float,
+    radius: float,
+    length: float,
+    C_d1: float,
+    C_d4: float,
+    C_dC: float,
+    C_dL: float,
+    beta: float,
+    gamma: float,
+    segments: int = 10,
+) -> np.ndarray:
+    """``K = d d(nu) / d nu`` (6 x 6) of :func:`slender_cylinder_damping`.
+
+    ``d(|x| x)/dx = 2 |x|`` for surge and roll; the crossflow strip at ``x`` carries
+    ``c u`` with ``u = B(x) nu = (v + x r, w - x q)``, ``c = |u|``, whose derivative is
+    ``B^T (c I + u u^T / c) B`` (a strip at rest contributes nothing), summed with the
+    trapezoid weights of the wrench; the linear part is its constant matrix.
+    """
+    u, v, w, p, q, r = nu
+    l = length
+    K = np.zeros((6, 6))
+    K[0, 0] = 0.5 * rho * np.pi * radius**2 * C_d1 * 2.0 * abs(u)
+    K[3, 3] = 0.5 * rho * np.pi * l * radius**4 * C_d4 * 2.0 * abs(p)
+    x, weight = trapezoid_weights(l, segments)
+    k_C = rho * radius * C_dC
+    for xk, wk in zip(x, weight):
+        B = np.zeros((2, 6))
+        B[0, 1], B[0, 5] = 1.0, xk
+        B[1, 2], B[1, 4] = 1.0, -xk
+        uk = B @ nu
+        c = float(np.linalg.norm(uk))
+        if c > 0.0:
+            K += k_C * wk * B.T @ (c * np.eye(2) + np.outer(uk, uk) / c) @ B
+    k_L = rho * radius * l * C_dL
+    L = np.zeros((6, 6))
+    L[0, 0] = beta
+    L[1, 1] = L[2, 2] = 1.0
+    L[1, 5] = L[5, 1] = l / 2.0
+    L[2, 4] = L[4, 2] = -l / 2.0
+    L[3, 3] = gamma * radius**2
+    L[4, 4] = L[5, 5] = l**2 / 3.0
+    return K + k_L * L
+
+
+def diagonal_damping_derivative(nu: np.ndarray, linear: np.ndarray, quadratic: np.ndarray) -> np.ndarray:
+    """``K = diag(linear + 2 quadratic |nu|)``, the derivative of :func:`diagonal_damping`."""
+    return np.diag(linear + 2.0 * quadratic * np.abs(nu))

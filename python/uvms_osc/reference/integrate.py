@@ -10,9 +10,9 @@ the generalized force ``tau`` (held over the step) and ``dt``, and returns the n
 
 from __future__ import annotations
 
-from ..integrators import METHODS, euler_exp_step, euler_step, normalize_quaternion, rk4_step
+from ..integrators import METHODS, euler_exp_step, euler_step, implicit_step, normalize_quaternion, rk4_step
 
-__all__ = ["euler_step", "rk4_step", "euler_exp_step", "normalize_quaternion", "INTEGRATORS"]
+__all__ = ["euler_step", "rk4_step", "euler_exp_step", "implicit_step", "normalize_quaternion", "INTEGRATORS"]
 
 #: integrator name -> step function (the reference's historical name for the map).
 INTEGRATORS = METHODS

@@ -42,11 +42,13 @@ from . import integrate
 from .hydro import (
     buoyancy_wrench,
     diagonal_damping,
+    diagonal_damping_derivative,
     froude_krylov_wrench,
     gravity_wrench,
     kirchhoff_coriolis,
     rigid_body_inertia,
     slender_cylinder_damping,
+    slender_cylinder_damping_derivative,
 )
 from .spatial import (
     axis_angle_matrix,
@@ -850,6 +852,37 @@ class Model:
             )
         return diagonal_damping(nu, d["linear"], d["quadratic"])
 
+    def _link_damping_derivative(self, link: _Link, nu: np.ndarray) -> np.ndarray:
+        d = link.damping
+        if d["kind"] == "slender_cylinder":
+            return slender_cylinder_damping_derivative(
+                nu,
+                rho=self._rho,
+                **{k: d[k] for k in _SLENDER_KEYS},
+                segments=d["segments"],
+            )
+        return diagonal_damping_derivative(nu, d["linear"], d["quadratic"])
+
+    def damping_derivative(self, xi: Any, zeta: Any, current: Any = None) -> np.ndarray:
+        """``H = d(D(theta, zeta) zeta)/d zeta = sum_L J_L^T K_L(nu_r,L) J_L`` (nv, nv).
+
+        ``K_L`` is the derivative of the link's damping wrench at its velocity relative to
+        the ``current`` (as for :meth:`bias_forces`; the link current depends on ``xi``
+        only, so ``d nu_r / d zeta = J_L``). The implicit integrator's ``H``.
+        """
+        xi, zeta = self._xi(xi), self._zeta(zeta)
+        current = self._current(current)
+        kin = self._kinematics(xi)
+        H = np.zeros((self.nv, self.nv))
+        for L, link in enumerate(self._links):
+            if link.damping is None:
+                continue
+            nu = kin.J[L] @ zeta
+            if current is not None:
+                nu = nu - np.concatenate([kin.R_IL[L].T @ current[0], np.zeros(3)])
+            H += kin.J[L].T @ self._link_damping_derivative(link, nu) @ kin.J[L]
+        return H
+
     def damping_forces(self, xi: Any, zeta: Any) -> np.ndarray:
         """``D(theta, zeta) zeta = sum_L J_L^T d_L(V_L)`` (eelume.md, "Damping, per link")."""
         xi, zeta = self._xi(xi), self._zeta(zeta)
@@ -1002,7 +1035,8 @@ class Model:
     ) -> tuple[np.ndarray, np.ndarray]:
         """One integration step of eq. (1) with ``tau`` held; returns the new ``(xi, zeta)``.
 
-        ``integrator`` is ``"euler"`` (ODE1, the paper's), ``"rk4"`` or ``"euler_exp"``;
+        ``integrator`` is ``"euler"`` (ODE1, the paper's), ``"rk4"``, ``"euler_exp"`` or
+        ``"implicit"``;
         see ``uvms_osc.reference.integrate`` and design.md, "Integration". ``current`` (as
         for :meth:`bias_forces`) is held over the step.
         """

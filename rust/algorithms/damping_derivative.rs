@@ -1,0 +1,34 @@
+//! The generalized damping derivative `H = d(D(theta, zeta) zeta)/d zeta` (nv x nv), on the
+//! velocity relative to the current: `-dQ/dzeta` for `Q` the velocity-dependent
+//! hydrodynamic forces of the linearly implicit step (design.md, "Integration").
+//!
+//! Link by link through the kinematics of the damping itself: the damping wrench of link i
+//! is `d_i(V_i - V_c,i)` with `V_i = J_i zeta` (`J_i` the link's body Jacobian, link axes) and
+//! the link current `V_c,i` a function of `xi` only, so its generalized force `J_i^T d_i` has
+//! the derivative `J_i^T K_i J_i`, `K_i = d d_i / d nu` ([`Damping::derivative`]). The sum
+//! over links is the composite-rigid-body sum with `K_i` in place of the link inertias
+//! ([`composite_matrix`]), O(n d) like `M`. Every `K_i` is symmetric positive semidefinite,
+//! so `H` is too.
+//!
+//! [`Damping::derivative`]: crate::hydro::damping::Damping::derivative
+use crate::algorithms::crba::composite_matrix;
+use crate::data::Data;
+use crate::hydro::current::{link_current, Flow};
+use crate::model::Model;
+use crate::spatial::M6;
+
+/// Fills `data.H` with the damping derivative at the link velocities `data.V` (computed by
+/// `forward_velocity` or `rnea` for this `zeta`, after `forward_kinematics`), in the current
+/// `flow` (None: still water).
+pub fn damping_derivative(model: &Model, data: &mut Data, flow: Option<&Flow>) {
+    for (i, link) in model.links.iter().enumerate() {
+        data.Kd[i] = match &link.damping {
+            None => M6::zeros(),
+            Some(d) => match flow {
+                None => d.derivative(&data.V[i]),
+                Some(fl) => d.derivative(&(data.V[i] - link_current(&data.X_I[i].R, fl))),
+            },
+        };
+    }
+    composite_matrix(model, &data.X_P, &mut data.Kd, &mut data.H);
+}
