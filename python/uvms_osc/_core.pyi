@@ -10,6 +10,7 @@ from typing_extensions import Self
 
 from .actuators import Allocation
 from .control.output import CoreControlOutput
+from .options import RunOptions
 from .simulation import SimulationResult
 
 __all__ = [
@@ -211,15 +212,22 @@ class Simulator:
         references: Sequence[Any],
         xi0: ArrayLike,
         zeta0: ArrayLike,
-        t_final: float,
-        dt: float,
-        integrator: str = "euler",
+        t_final: float | None = None,
+        dt: float | None = None,
+        integrator: str | None = None,
         current: ArrayLike | dict[str, Any] | Any | None = None,
         allocator: ThrusterAllocator | None = None,
+        control_dt: float | None = None,
+        record: str | None = None,
+        options: RunOptions | None = None,
     ) -> Self:
         """``current``: None, a constant velocity (3,), a dict ``{"kind": "constant" |
         "sinusoid", ...}`` or an object with ``native_spec()`` (``uvms_osc.currents``).
-        ``allocator``: real actuators between the controller and the plant."""
+        ``allocator``: real actuators between the controller and the plant. ``control_dt``:
+        the control period (a multiple of ``dt``; None: ``dt``), ``record``: ``"control"``
+        (default) or ``"step"``. ``options``: a ``uvms_osc.RunOptions``; every keyword given
+        (not None) overrides its field. Without ``options``, ``t_final`` and ``dt`` are
+        required; ``integrator`` defaults to ``"euler"``."""
     def step(self) -> bool: ...
     def run(self, n_steps: int | None = None) -> int: ...
     def reset(self) -> None: ...

@@ -60,6 +60,8 @@ def run_metadata(
     simulator: str | None = None,
     current=None,
     allocator=None,
+    control_dt: float | None = None,
+    record: str = "control",
 ) -> dict:
     """The settings of one closed-loop run, as stored in ``SimulationResult.metadata``.
 
@@ -70,7 +72,8 @@ def run_metadata(
     given), ``current`` (the sea current as plain data, ``None`` in still water),
     ``package_version`` and ``git_commit``; ``actuators`` (:func:`actuator_metadata`)
     with an ``allocator``, and ``rank_transition`` / ``transition_widths`` when the
-    controller's transition is not the default ``"hard"``.
+    controller's transition is not the default ``"hard"``; ``control_dt`` when the control
+    period is not ``dt`` and ``record`` when it is not ``"control"``.
     """
     meta = {
         "dt": dt,
@@ -95,6 +98,10 @@ def run_metadata(
         meta["transition_widths"] = list(controller.transition_widths)
     meta["package_version"] = package_version()
     meta["git_commit"] = git_commit()
+    if control_dt is not None and control_dt != dt:
+        meta["control_dt"] = control_dt
+    if record != "control":
+        meta["record"] = record
     return meta
 
 

@@ -45,6 +45,7 @@ from . import _core, integrators
 from ._metadata import git_commit, package_version, run_metadata
 from ._native import mirrored
 from .control.laws import GSTA, PD, _GSTAStack, _PDStack
+from .options import _UNSET, RunOptions, resolve
 from .trajectories import evaluate
 
 __all__ = ["simulate", "SimulationResult", "TaskRecord", "package_version", "git_commit"]
@@ -351,16 +352,20 @@ def simulate(
     references,
     xi0,
     zeta0,
-    t_final,
-    dt,
-    integrator="euler",
+    t_final=_UNSET,
+    dt=_UNSET,
+    integrator=_UNSET,
     tasks=None,
     diagnostics=0,
     progress=None,
-    current=None,
-    allocator=None,
+    current=_UNSET,
+    allocator=_UNSET,
+    *,
+    control_dt=_UNSET,
+    record=_UNSET,
+    options: RunOptions | None = None,
 ) -> SimulationResult:
-    """Simulate the closed loop for ``round(t_final / dt)`` steps.
+    """Simulate the closed loop for ``round(t_final / dt)`` integration steps.
 
     Parameters
     ----------
@@ -370,7 +375,8 @@ def simulate(
     references : one trajectory per task: a callable ``t -> reference`` or a constant
         reference value.
     xi0, zeta0 : initial state.
-    integrator : ``"euler"`` (the paper), ``"rk4"`` or ``"euler_exp"``.
+    integrator : ``"euler"`` (the paper), ``"rk4"``, ``"euler_exp"`` or ``"implicit"``
+        (linearly implicit in the damping, for stiff hydrodynamics; docs/design.md).
     tasks : the task objects (default ``controller.tasks``), used for errors and logs.
     diagnostics : if a positive integer ``k``, record the disturbance decomposition of
         eqs. (21)-(22) every ``k`` steps (:mod:`uvms_osc.diagnostics`).
@@ -382,11 +388,32 @@ def simulate(
     allocator : optional :class:`~uvms_osc.ThrusterAllocator` (on the controller's model):
         real actuators between the controller and the plant, with the plant's actuator lags
         and limits (step 4 of the module docstring). ``None`` applies ``tau`` directly.
+    control_dt : the control period, an integer multiple of ``dt`` (None: ``dt``). Steps 1-4
+        run every ``control_dt`` (a GSTA integrator advances by ``control_dt``) and their
+        ``tau`` (or thruster command) is held in between; the actuator lag and the plant
+        integrate every ``dt``.
+    record : ``"control"`` (default) one recorded row per control update, ``"step"`` one per
+        integration step (the task numbers, ``tau`` and the command of a step between two
+        updates are the last update's; the state and the actuators' output are the step's).
+    options : a :class:`uvms_osc.RunOptions`; every keyword argument given above (``t_final``,
+        ``dt``, ``integrator``, ``current``, ``allocator``, ``control_dt``, ``record``)
+        overrides its field (:func:`uvms_osc.options.resolve`).
     """
-    if integrator not in integrators.INTEGRATORS:
-        raise ValueError(f"integrator: expected one of {integrators.INTEGRATORS}, got {integrator!r}")
-    if not dt > 0.0 or not t_final >= 0.0:
-        raise ValueError("dt must be positive and t_final nonnegative")
+    opts = resolve(
+        options,
+        t_final=t_final,
+        dt=dt,
+        integrator=integrator,
+        current=current,
+        allocator=allocator,
+        control_dt=control_dt,
+        record=record,
+    )
+    opts.check_controller(controller)
+    dt, t_final, integrator = opts.dt, opts.t_final, opts.integrator
+    current, allocator = opts.current, opts.allocator
+    every, control_period = opts.control_every, opts.control_period
+    record_steps = opts.record == "step"
     tasks = list(controller.tasks if tasks is None else tasks)
     model = getattr(controller, "model", None)
     if model is None:
@@ -405,7 +432,9 @@ def simulate(
     zeta = np.array(zeta0, dtype=float)
     nq, nv = xi.size, zeta.size
     K = int(round(t_final / dt))
-    t_arr = np.arange(K) * dt
+    n_rows = K if record_steps else -(-K // every)  # rows recorded over the horizon
+    row_every = 1 if record_steps else every
+    t_arr = np.arange(n_rows) * row_every * dt
 
     lag = None
     if allocator is not None:
@@ -415,15 +444,15 @@ def simulate(
         if int(plant.n_actuators) != na:
             raise ValueError(f"allocator: has {na} actuators, the plant {plant.n_actuators}")
         lag = ActuatorLag(plant, dt)
-        U_CMD, U_ACT = np.empty((K, na)), np.empty((K, na))
-        RES, TAU_APP = np.empty((K, nv)), np.empty((K, nv))
+        U_CMD, U_ACT = np.empty((n_rows, na)), np.empty((n_rows, na))
+        RES, TAU_APP = np.empty((n_rows, nv)), np.empty((n_rows, nv))
 
     ref0 = [evaluate(r, 0.0) for r in refs]
     dims = [int(task.dim) for task in tasks]
     vdims = [np.asarray(task.reference_value(r0)).size for task, r0 in zip(tasks, ref0)]
     lay = _Layout(nq, nv, dims, vdims, laws)
     row = np.zeros(lay.width)  # the current step; row k of ROWS once complete
-    ROWS = np.empty((K, lay.recorded))
+    ROWS = np.empty((n_rows, lay.recorded))
     views = lay.views(row)
     ev = None
     native = [False] * len(tasks)
@@ -490,66 +519,84 @@ def simulate(
     smooth = getattr(controller, "rank_transition", "hard") == "smooth"
     status = "ok"
     k_done = 0
+    r = 0  # rows recorded so far
+    n_updates = 0  # control updates made so far
     for k in range(K):
         t = k * dt
-        if ev is not None:
-            ev.evaluate(t, xi, zeta)
-        for i in python_tasks:
-            task = tasks[i]
-            ref = evaluate(refs[i], t)
-            e_v[i][:] = task.error(model, xi, ref)
-            ed_v[i][:] = task.error_rate(model, xi, zeta, ref)
-            ff_v[i][:] = task.reference_acceleration(ref)
-            ref_v[i][:] = task.reference_value(ref)
-            val_v[i][:] = task.value(model, xi)
-        if gsta_command is not None:
-            gsta_command()
-        if pd_command is not None:
-            pd_command()
-        for i, law in user_laws:
-            acc_v[i][:] = law.command(t, e_v[i].copy(), ed_v[i].copy(), ff_v[i].copy())
-            if sig_v[i] is not None:
-                sig_v[i][:] = law.sigma
-                v_v[i][:] = law.v
-        accelerations = acc_v if shared else [a.copy() for a in acc_v]
-        out = controller.compute(xi, zeta, accelerations)
-        tau = np.asarray(out.tau, dtype=float)
-        finite = store(c_tau, nv, tau)
-        ranks = out.ranks
-        if not shared or ranks != ranks_in_row:  # the Rust controller's is a fresh list
-            rank_v[:] = ranks_in_row = ranks
-        ROWS[k] = recorded  # the state, tau and every task's numbers at the start of the step
-        held = False
-        if lag is not None and finite:
-            alloc = allocator.allocate(xi, tau)
-            held = saturated_allocation(alloc, tau)
-        if need_bases:
-            bases = out.controllable_bases
-            weights = out.transition_weights if smooth else None
-        if gsta_native_advance is not None:
-            gsta_native_advance(dt, out._factors, held)
-        elif gsta is not None:
-            gsta.advance(dt, bases, weights, out.ranks if held else None)
-        for i, law in user_laws:
-            if held:  # anti-windup: the actuators could not deliver tau, hold the integrators
-                law.advance(dt, bases[i], np.zeros(out.ranks[i]))
-            elif weights is None:
-                law.advance(dt, bases[i])
-            else:  # the frozen-integrator rule follows the smooth transition's weights
-                law.advance(dt, bases[i], weights[i])
-        if diagnostics and k % int(diagnostics) == 0:
-            diag_steps.append(k)
-            acc = [a.copy() for a in acc_v]
-            diag_rows.append(decompose(plant, controller, xi, zeta, acc, output=out, tasks=tasks))
+        control = k % every == 0
+        if not control:
+            # between two control updates: tau (or the command) and the task rows are held
+            if record_steps:
+                ROWS[r] = recorded
+        else:
+            if ev is not None:
+                ev.evaluate(t, xi, zeta)
+            for i in python_tasks:
+                task = tasks[i]
+                ref = evaluate(refs[i], t)
+                e_v[i][:] = task.error(model, xi, ref)
+                ed_v[i][:] = task.error_rate(model, xi, zeta, ref)
+                ff_v[i][:] = task.reference_acceleration(ref)
+                ref_v[i][:] = task.reference_value(ref)
+                val_v[i][:] = task.value(model, xi)
+            if gsta_command is not None:
+                gsta_command()
+            if pd_command is not None:
+                pd_command()
+            for i, law in user_laws:
+                acc_v[i][:] = law.command(t, e_v[i].copy(), ed_v[i].copy(), ff_v[i].copy())
+                if sig_v[i] is not None:
+                    sig_v[i][:] = law.sigma
+                    v_v[i][:] = law.v
+            accelerations = acc_v if shared else [a.copy() for a in acc_v]
+            out = controller.compute(xi, zeta, accelerations)
+            tau = np.asarray(out.tau, dtype=float)
+            finite = store(c_tau, nv, tau)
+            ranks = out.ranks
+            if not shared or ranks != ranks_in_row:  # the Rust controller's is a fresh list
+                rank_v[:] = ranks_in_row = ranks
+            ROWS[r] = recorded  # the state, tau and every task's numbers at the start of the step
+            held = False
+            if lag is not None and finite:
+                alloc = allocator.allocate(xi, tau)
+                held = saturated_allocation(alloc, tau)
+            if need_bases:
+                bases = out.controllable_bases
+                weights = out.transition_weights if smooth else None
+            if gsta_native_advance is not None:
+                gsta_native_advance(control_period, out._factors, held)
+            elif gsta is not None:
+                gsta.advance(control_period, bases, weights, out.ranks if held else None)
+            for i, law in user_laws:
+                if held:  # anti-windup: the actuators could not deliver tau, hold the integrators
+                    law.advance(control_period, bases[i], np.zeros(out.ranks[i]))
+                elif weights is None:
+                    law.advance(control_period, bases[i])
+                else:  # the frozen-integrator rule follows the smooth transition's weights
+                    law.advance(control_period, bases[i], weights[i])
+            if diagnostics and n_updates % int(diagnostics) == 0:
+                diag_steps.append(k)
+                acc = [a.copy() for a in acc_v]
+                diag_rows.append(decompose(plant, controller, xi, zeta, acc, output=out, tasks=tasks))
+            n_updates += 1
+        recorded_here = control or record_steps
+        if recorded_here:
+            r += 1
         k_done = k + 1
-        if not finite:
+        if control and not finite:
             status = f"non-finite control force at t={t:.4f}"
             break
         tau_plant = tau
         if lag is not None:
             u_actual = lag.update(alloc.u)
             tau_plant = np.asarray(plant.actuation_matrix(xi), dtype=float) @ u_actual
-            U_CMD[k], U_ACT[k], RES[k], TAU_APP[k] = alloc.u, u_actual, alloc.residual, tau_plant
+            if recorded_here:
+                U_CMD[r - 1], U_ACT[r - 1], RES[r - 1], TAU_APP[r - 1] = (
+                    alloc.u,
+                    u_actual,
+                    alloc.residual,
+                    tau_plant,
+                )
         flow = None if current is None else np.array(current(t), dtype=float)
         if plant_step is not None:
             if flow is None:
@@ -571,10 +618,10 @@ def simulate(
     actuator_arrays = {}
     if lag is not None:
         actuator_arrays = dict(u_command=U_CMD, u_actual=U_ACT, allocation_residual=RES, tau_applied=TAU_APP)
-    if k_done < K:  # truncated run
-        t_arr = t_arr[:k_done]
-        actuator_arrays = {name: a[:k_done] for name, a in actuator_arrays.items()}
-    rows = ROWS[:k_done]
+    if r < n_rows:  # truncated run
+        t_arr = t_arr[:r]
+        actuator_arrays = {name: a[:r] for name, a in actuator_arrays.items()}
+    rows = ROWS[:r]
     XI, ZETA, TAU = (np.ascontiguousarray(rows[:, lay.field(name)]) for name in ("xi", "zeta", "tau"))
     recs = []
     for i, task in enumerate(tasks):
@@ -603,6 +650,8 @@ def simulate(
         dt=dt,
         t_final=t_final,
         integrator=integrator,
+        control_dt=control_period,
+        record=opts.record,
         plant_integration="plant.step" if plant_step is not None else "uvms_osc.integrators",
         laws=laws,
         tasks=tasks,

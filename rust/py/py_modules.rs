@@ -49,3 +49,7 @@ python_object!(
     /// What `ThrusterAllocator.allocate` returns.
     allocation = "uvms_osc.actuators"."Allocation"
 );
+python_object!(
+    /// The run options of a loop from `options=` and its older keyword arguments.
+    run_options_resolve = "uvms_osc.options"."resolve"
+);

@@ -33,15 +33,18 @@ fn rows2(py: Python<'_>, flat: &[f64], k: usize, w: usize) -> PyObject {
 #[pymethods]
 impl PySimulator {
     /// `Simulator(plant, controller, task_laws, references, xi0, zeta0, t_final, dt,
-    /// integrator="euler")`: the closed loop of `uvms_osc.simulate`, run natively. Every law,
+    /// integrator="euler", current=None, allocator=None, control_dt=None, record="control",
+    /// options=None)`: the closed loop of `uvms_osc.simulate`, run natively. Every law,
     /// reference and task must describe itself through `native_spec()` (the built-in `PD`,
     /// `GSTA`, `MinJerkWaypoints`, `PoseReference`, `JointReference` and tasks do; see
     /// `native.rs`); everything else runs through `uvms_osc.simulate`. `current`: the sea
     /// current the plant moves in, as plain data (`current.rs`); the controller does not know it.
     /// With `allocator=ThrusterAllocator(...)`, `tau` goes through the allocation, the plant's
     /// thruster lag and limits, and the plant gets `A u_actual` (as in `uvms_osc.simulate`).
+    /// `control_dt` (a multiple of `dt`) is the control period, `record` "control" or "step";
+    /// `options` a `uvms_osc.RunOptions`, under the keyword arguments given.
     #[new]
-    #[pyo3(signature = (plant, controller, task_laws, references, xi0, zeta0, t_final, dt, integrator = "euler", current = None, allocator = None))]
+    #[pyo3(signature = (plant, controller, task_laws, references, xi0, zeta0, t_final = None, dt = None, integrator = None, current = None, allocator = None, control_dt = None, record = None, options = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -51,13 +54,42 @@ impl PySimulator {
         references: &Bound<'_, PyAny>,
         xi0: &Bound<'_, PyAny>,
         zeta0: &Bound<'_, PyAny>,
-        t_final: f64,
-        dt: f64,
-        integrator: &str,
+        t_final: Option<&Bound<'_, PyAny>>,
+        dt: Option<&Bound<'_, PyAny>>,
+        integrator: Option<&Bound<'_, PyAny>>,
         current: Option<&Bound<'_, PyAny>>,
-        allocator: Option<Bound<'_, super::actuators::PyAllocator>>,
+        allocator: Option<&Bound<'_, PyAny>>,
+        control_dt: Option<&Bound<'_, PyAny>>,
+        record: Option<&Bound<'_, PyAny>>,
+        options: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        let current = current_arg(current)?;
+        // One record of the run settings: `options` with every keyword given layered over it.
+        let given = PyDict::new(py);
+        for (k, v) in [
+            ("t_final", t_final),
+            ("dt", dt),
+            ("integrator", integrator),
+            ("current", current),
+            ("allocator", allocator),
+            ("control_dt", control_dt),
+            ("record", record),
+        ] {
+            if let Some(v) = v {
+                given.set_item(k, v)?;
+            }
+        }
+        let opts = py_modules::run_options_resolve(py)?.call((options,), Some(&given))?;
+        opts.call_method1("check_controller", (&controller,))?;
+        let t_final: f64 = opts.getattr("t_final")?.extract()?;
+        let dt: f64 = opts.getattr("dt")?.extract()?;
+        let integrator: String = opts.getattr("integrator")?.extract()?;
+        let control_dt: Option<f64> = opts.getattr("control_dt")?.extract()?;
+        let record_steps = opts.getattr("record")?.extract::<String>()? == "step";
+        let current_obj = opts.getattr("current")?;
+        let current = current_arg(if current_obj.is_none() { None } else { Some(&current_obj) })?;
+        let allocator_obj = opts.getattr("allocator")?;
+        let allocator: Option<Bound<'_, super::actuators::PyAllocator>> =
+            if allocator_obj.is_none() { None } else { Some(allocator_obj.downcast_into()?) };
         if !(dt.is_finite() && dt > 0.0) || !(t_final.is_finite() && t_final >= 0.0) {
             return Err(PyValueError::new_err("dt must be positive and t_final nonnegative, both finite"));
         }
@@ -99,6 +131,7 @@ impl PySimulator {
         let n_steps = n_steps_f as usize;
         let mut st =
             SimState::new(pm, c.model.clone(), c.ctrl.clone(), laws, refs, xi0, zeta0, dt, n_steps, method)
+                .and_then(|st| st.with_control(control_dt, record_steps))
                 .map_err(to_pyerr)?;
         st.current = current.clone();
         if let Some(a) = &allocator {
@@ -120,7 +153,9 @@ impl PySimulator {
         let kw = PyDict::new(py);
         kw.set_item("dt", dt)?;
         kw.set_item("t_final", t_final)?;
-        kw.set_item("integrator", integrator)?;
+        kw.set_item("integrator", &integrator)?;
+        kw.set_item("control_dt", st.control_dt)?;
+        kw.set_item("record", if record_steps { "step" } else { "control" })?;
         kw.set_item("plant_integration", "native")?;
         kw.set_item("laws", PyList::new(py, &laws_py)?)?;
         kw.set_item("tasks", PyList::new(py, c.tasks.iter().map(|t| t.bind(py)))?)?;
@@ -184,7 +219,7 @@ impl PySimulator {
     fn result(&self, py: Python<'_>) -> PyResult<PyObject> {
         let st = self.state.lock().unwrap_or_else(|e| e.into_inner());
         let rec_cls = py_modules::task_record(py)?;
-        let (k, nq, nv) = (st.k, st.plant.nq, st.plant.nv);
+        let (k, nq, nv) = (st.rows, st.plant.nq, st.plant.nv);
         let r = &st.rec;
         let tasks = PyList::empty(py);
         for i in 0..st.ctrl.tasks.len() {
@@ -250,11 +285,17 @@ pub fn run_batch(
     }
     let mut guards: Vec<_> =
         simulators.iter().map(|s| s.get().state.lock().unwrap_or_else(|e| e.into_inner())).collect();
-    let (nq, nv, K) = (guards[0].plant.nq, guards[0].plant.nv, guards[0].n_steps);
+    let (nq, nv, K) = (guards[0].plant.nq, guards[0].plant.nv, guards[0].n_rows);
+    let (dt0, every0, steps0) = (guards[0].dt, guards[0].control_every, guards[0].record_steps);
     for (i, g) in guards.iter().enumerate() {
-        if g.plant.nq != nq || g.n_steps != K {
+        if g.plant.nq != nq || g.n_rows != K {
             return Err(PyValueError::new_err(format!(
                 "simulators[{i}]: every simulator must have the same model size and number of steps"
+            )));
+        }
+        if g.dt != dt0 || g.control_every != every0 || g.record_steps != steps0 {
+            return Err(PyValueError::new_err(format!(
+                "simulators[{i}]: every simulator must have the same dt, control_dt and record"
             )));
         }
     }
@@ -279,10 +320,12 @@ pub fn run_batch(
     let mut errors: Vec<Array3<f64>> = (0..r).map(|i| Array3::zeros((B, K, refs[0].ctrl.dims[i]))).collect();
     let mut ranks: Vec<Array2<i64>> = (0..r).map(|_| Array2::zeros((B, K))).collect();
     let mut steps = Vec::with_capacity(B);
+    let mut rows = Vec::with_capacity(B);
     let mut status = Vec::with_capacity(B);
     for (b, s) in refs.iter().enumerate() {
-        let k = s.k;
-        steps.push(k);
+        let k = s.rows;
+        steps.push(s.k);
+        rows.push(k);
         status.push(s.status.clone().unwrap_or_else(|| "ok".into()));
         for t in 0..k {
             for c in 0..nq {
@@ -301,17 +344,18 @@ pub fn run_batch(
             }
         }
     }
-    let dt = refs[0].dt;
+    let (dt, every) = (refs[0].dt, if refs[0].record_steps { 1 } else { refs[0].control_every });
     drop(refs);
     drop(guards);
     let out = PyDict::new(py);
-    out.set_item("t", Array1::from_shape_fn(K, |k| k as f64 * dt).into_pyarray(py))?;
+    out.set_item("t", Array1::from_shape_fn(K, |k| (k * every) as f64 * dt).into_pyarray(py))?;
     out.set_item("xi", xi.into_pyarray(py))?;
     out.set_item("zeta", zeta.into_pyarray(py))?;
     out.set_item("tau", tau.into_pyarray(py))?;
     out.set_item("errors", PyList::new(py, errors.into_iter().map(|e| e.into_pyarray(py)))?)?;
     out.set_item("ranks", PyList::new(py, ranks.into_iter().map(|e| e.into_pyarray(py)))?)?;
     out.set_item("steps", steps)?;
+    out.set_item("rows", rows)?;
     out.set_item("status", status)?;
     Ok(out.into_any().unbind())
 }

@@ -10,7 +10,11 @@ use crate::model::Model;
 use nalgebra::{DMatrix, DVector};
 use std::sync::Arc;
 
-/// Row-major time series, one row per step (the state at the start of the step).
+/// Row-major time series, one row per recorded step (the state at the start of the step):
+/// every control update by default, every integration step with `record_steps`. On an
+/// integration step between two control updates the task rows, `tau`, `u_command` and
+/// `residual` repeat the last update's (they are held); `t`, `xi`, `zeta`, `u_actual` and
+/// `tau_applied` are the step's own.
 #[derive(Clone, Debug, Default)]
 pub struct Recording {
     pub t: Vec<f64>,
@@ -51,6 +55,23 @@ pub struct Actuation {
 /// (`uvms_osc.simulation.SATURATION_TOL`).
 pub const SATURATION_TOL: f64 = 1e-3;
 
+/// The relative slack allowed in `control_dt / dt` being an integer (as
+/// `uvms_osc.options`: 0.01 / 0.002 = 4.999999999999999).
+const RATIO_SLACK: f64 = 1e-9;
+
+/// `round(control_dt / dt)`, or an error naming `control_dt` if it is not a positive
+/// integer multiple of `dt`.
+pub fn control_every(control_dt: f64, dt: f64) -> Result<usize> {
+    let ratio = control_dt / dt;
+    let k = ratio.round();
+    if !(control_dt.is_finite() && control_dt > 0.0) || k < 1.0 || (ratio - k).abs() > RATIO_SLACK * ratio {
+        return Err(Error::Input(format!(
+            "control_dt: expected an integer multiple of dt = {dt} s, got {control_dt} s ({ratio:.6} steps)"
+        )));
+    }
+    Ok(k as usize)
+}
+
 impl Actuation {
     /// The allocation hit a limit and could not realize `tau`:
     /// `|A u - tau|_inf > SATURATION_TOL max(1, |tau|_inf)` with some actuator saturated.
@@ -89,9 +110,18 @@ pub struct SimState {
     pub zeta: Vec<f64>,
     pub dt: f64,
     pub integrator: Integrator,
-    /// Steps taken and the capacity of the recording.
+    /// Integration steps per control update (`control_dt / dt`, 1: the paper's loop) and the
+    /// control period `control_dt` the laws advance by (`dt` when 1).
+    pub control_every: usize,
+    pub control_dt: f64,
+    /// Record every integration step (`record="step"`) instead of every control update.
+    pub record_steps: bool,
+    /// Integration steps taken and the horizon in steps.
     pub k: usize,
     pub n_steps: usize,
+    /// Rows recorded so far and the capacity of the recording.
+    pub rows: usize,
+    pub n_rows: usize,
     pub status: Option<String>,
     pub rec: Recording,
     /// The sea current the plant moves in (None: still water). The controller's model does
@@ -209,33 +239,6 @@ impl SimState {
             .zip(&ctrl.tasks)
             .map(|(&d, t)| if matches!(t, TaskKind::Position(_)) { 6 } else { d })
             .collect();
-        let (nq, nv) = (plant.nq, plant.nv);
-        let rec = Recording {
-            t: vec![0.0; n_steps],
-            xi: vec![0.0; n_steps * nq],
-            zeta: vec![0.0; n_steps * nv],
-            tau: vec![0.0; n_steps * nv],
-            reference: value_dims.iter().map(|&d| vec![0.0; n_steps * d]).collect(),
-            value: value_dims.iter().map(|&d| vec![0.0; n_steps * d]).collect(),
-            error: dims.iter().map(|&d| vec![0.0; n_steps * d]).collect(),
-            error_rate: dims.iter().map(|&d| vec![0.0; n_steps * d]).collect(),
-            acceleration: dims.iter().map(|&d| vec![0.0; n_steps * d]).collect(),
-            sigma: laws
-                .iter()
-                .zip(&dims)
-                .map(|(l, &d)| if l.state().is_some() { vec![0.0; n_steps * d] } else { vec![] })
-                .collect(),
-            v: laws
-                .iter()
-                .zip(&dims)
-                .map(|(l, &d)| if l.state().is_some() { vec![0.0; n_steps * d] } else { vec![] })
-                .collect(),
-            rank: dims.iter().map(|_| vec![0; n_steps]).collect(),
-            u_command: vec![],
-            u_actual: vec![],
-            residual: vec![],
-            tau_applied: vec![],
-        };
         let cd = ctrl.data(&estimate);
         Ok(SimState {
             pdata: Data::new(&plant),
@@ -263,12 +266,61 @@ impl SimState {
             zeta0,
             dt,
             integrator,
+            control_every: 1,
+            control_dt: dt,
+            record_steps: false,
             k: 0,
             n_steps,
+            rows: 0,
+            n_rows: n_steps,
             status: None,
-            rec,
+            rec: Recording::default(),
             current: None,
-        })
+        }
+        .sized())
+    }
+
+    /// The recording sized for `n_rows` rows (and the actuators, if any).
+    fn sized(mut self) -> SimState {
+        let (n, nq, nv) = (self.n_rows, self.plant.nq, self.plant.nv);
+        let dims = &self.ctrl.dims;
+        let stateful = |l: &Law, d: usize| if l.state().is_some() { vec![0.0; n * d] } else { vec![] };
+        let na = if self.actuation.is_some() { self.plant.n_actuators() } else { 0 };
+        let act = |w: usize| if self.actuation.is_some() { vec![0.0; n * w] } else { vec![] };
+        self.rec = Recording {
+            t: vec![0.0; n],
+            xi: vec![0.0; n * nq],
+            zeta: vec![0.0; n * nv],
+            tau: vec![0.0; n * nv],
+            reference: self.value_dims.iter().map(|&d| vec![0.0; n * d]).collect(),
+            value: self.value_dims.iter().map(|&d| vec![0.0; n * d]).collect(),
+            error: dims.iter().map(|&d| vec![0.0; n * d]).collect(),
+            error_rate: dims.iter().map(|&d| vec![0.0; n * d]).collect(),
+            acceleration: dims.iter().map(|&d| vec![0.0; n * d]).collect(),
+            sigma: self.laws.iter().zip(dims).map(|(l, &d)| stateful(l, d)).collect(),
+            v: self.laws.iter().zip(dims).map(|(l, &d)| stateful(l, d)).collect(),
+            rank: dims.iter().map(|_| vec![0; n]).collect(),
+            u_command: act(na),
+            u_actual: act(na),
+            residual: act(nv),
+            tau_applied: act(nv),
+        };
+        self
+    }
+
+    /// Run the controller, the laws and the allocation every `control_dt` (an integer
+    /// multiple of `dt`; None: every step) with their output held in between, and record
+    /// every integration step (`record_steps`) or every control update.
+    pub fn with_control(mut self, control_dt: Option<f64>, record_steps: bool) -> Result<SimState> {
+        let every = match control_dt {
+            None => 1,
+            Some(c) => control_every(c, self.dt)?,
+        };
+        self.control_every = every;
+        self.control_dt = if every == 1 { self.dt } else { control_dt.unwrap_or(self.dt) };
+        self.record_steps = record_steps;
+        self.n_rows = if record_steps { self.n_steps } else { self.n_steps.div_ceil(every) };
+        Ok(self.sized())
     }
 
     /// Put `allocator` (on the controller's model) and the plant's actuator lag and limits
@@ -281,11 +333,7 @@ impl SimState {
                 self.plant.n_actuators()
             )));
         }
-        let (n, nv) = (self.n_steps, self.plant.nv);
-        self.rec.u_command = vec![0.0; n * na];
-        self.rec.u_actual = vec![0.0; n * na];
-        self.rec.residual = vec![0.0; n * nv];
-        self.rec.tau_applied = vec![0.0; n * nv];
+        let nv = self.plant.nv;
         self.actuation = Some(Actuation {
             ad: allocator.data(&self.estimate),
             alloc: allocator,
@@ -293,7 +341,7 @@ impl SimState {
             A_plant: DMatrix::zeros(nv, na),
             tau_applied: DVector::zeros(nv),
         });
-        Ok(self)
+        Ok(self.sized())
     }
 
     pub fn reset(&mut self) {
@@ -303,6 +351,7 @@ impl SimState {
         self.xi.copy_from_slice(&self.xi0);
         self.zeta.copy_from_slice(&self.zeta0);
         self.k = 0;
+        self.rows = 0;
         self.status = None;
         for l in &mut self.laws {
             l.reset();
@@ -313,77 +362,90 @@ impl SimState {
         self.k >= self.n_steps || self.status.is_some()
     }
 
-    /// One closed-loop step (the order of `uvms_osc.simulate`). Returns false when the run
-    /// is over (capacity reached or a non-finite value stopped it).
+    /// One integration step of the closed loop (the order of `uvms_osc.simulate`), with a
+    /// control update first when `k` is a multiple of `control_every`. Returns false when the
+    /// run is over (the horizon reached or a non-finite value stopped it).
     pub fn step(&mut self) -> bool {
         if self.done() {
             return false;
         }
         let k = self.k;
         let t = k as f64 * self.dt;
-        let (m, nq, nv) = (&*self.estimate, self.plant.nq, self.plant.nv);
-        if let Err(e) = self.ctrl.prepare(m, &mut self.edata, &mut self.cd, &self.xi, &self.zeta) {
-            self.status = Some(format!("{e} at t={t:.4}"));
-            return false;
-        }
-        for i in 0..self.ctrl.tasks.len() {
-            let d = self.ctrl.dims[i];
-            self.refs[i].evaluate(t, &mut self.rv[i], &mut self.rr[i], &mut self.ra[i]);
-            let task = self.ctrl.tasks[i];
-            task.error(m, &self.edata, &self.xi, &self.rv[i], &mut self.e[i]);
-            // error rate: J zeta - x_dot_d
-            let rows = self.cd.rows(i);
-            let jt = &self.cd.Jt.as_slice()[nv * rows.start..nv * rows.end];
-            for (r, jr) in jt.chunks_exact(nv).enumerate() {
-                self.ed[i][r] = small::dot(jr, &self.zeta) - self.rr[i][r];
+        let (nq, nv) = (self.plant.nq, self.plant.nv);
+        let control = k % self.control_every == 0;
+        let record = control || self.record_steps;
+        let row = self.rows;
+        if control {
+            // (xi, zeta, references at t) => task errors and rates => task accelerations a
+            let m = &*self.estimate;
+            if let Err(e) = self.ctrl.prepare(m, &mut self.edata, &mut self.cd, &self.xi, &self.zeta) {
+                self.status = Some(format!("{e} at t={t:.4}"));
+                return false;
             }
-            let a = &mut self.a[rows];
-            self.laws[i].command(&self.e[i], &self.ed[i], &self.ra[i], a);
-            task.value(m, &self.edata, &self.xi, &mut self.val[i]); // the logged task value
-            let vd = self.value_dims[i];
+            for i in 0..self.ctrl.tasks.len() {
+                self.refs[i].evaluate(t, &mut self.rv[i], &mut self.rr[i], &mut self.ra[i]);
+                let task = self.ctrl.tasks[i];
+                task.error(m, &self.edata, &self.xi, &self.rv[i], &mut self.e[i]);
+                // error rate: J zeta - x_dot_d
+                let rows = self.cd.rows(i);
+                let jt = &self.cd.Jt.as_slice()[nv * rows.start..nv * rows.end];
+                for (r, jr) in jt.chunks_exact(nv).enumerate() {
+                    self.ed[i][r] = small::dot(jr, &self.zeta) - self.rr[i][r];
+                }
+                let a = &mut self.a[rows];
+                self.laws[i].command(&self.e[i], &self.ed[i], &self.ra[i], a);
+                task.value(m, &self.edata, &self.xi, &mut self.val[i]); // the logged task value
+            }
+            self.record_tasks(row);
+            // a => tau (eqs. 9-18, on the estimate)
+            self.ctrl.solve(&mut self.cd, &self.a, Projectors::Skip);
+            // tau => u_command: with actuators, allocate first; a saturated allocation that
+            // cannot realize tau holds the laws' integrators (conditional-integration
+            // anti-windup, as uvms_osc.simulate).
+            let mut held = false;
+            if let Some(act) = &mut self.actuation {
+                if self.cd.tau.iter().all(|x| x.is_finite()) {
+                    act.alloc.allocate(&self.estimate, &self.edata, &mut act.ad, self.cd.tau.as_slice());
+                    held = act.saturated_allocation(self.cd.tau.as_slice());
+                }
+            }
+            // weights, bases => law states advanced over the control period
+            for i in 0..self.laws.len() {
+                let w = if held {
+                    &self.zero_weights[..self.ctrl.dims[i]]
+                } else {
+                    self.cd.weights[i].as_slice()
+                };
+                self.laws[i].advance(self.control_dt, &self.cd.U[i], w, self.cd.rank[i]);
+                self.rec.rank[i][row] = self.cd.rank[i] as i64;
+            }
+        } else if record {
+            // a held step: the task rows repeat the last update's numbers
+            self.record_tasks(row);
+            for i in 0..self.laws.len() {
+                self.rec.rank[i][row] = self.cd.rank[i] as i64;
+            }
+        }
+        if record {
             let rec = &mut self.rec;
-            rec.reference[i][k * vd..(k + 1) * vd].copy_from_slice(&self.rv[i][..vd]);
-            rec.value[i][k * vd..(k + 1) * vd].copy_from_slice(&self.val[i][..vd]);
-            rec.error[i][k * d..(k + 1) * d].copy_from_slice(&self.e[i]);
-            rec.error_rate[i][k * d..(k + 1) * d].copy_from_slice(&self.ed[i]);
-            rec.acceleration[i][k * d..(k + 1) * d].copy_from_slice(&self.a[self.cd.rows(i)]);
-            if let Some((sigma, v)) = self.laws[i].state() {
-                rec.sigma[i][k * d..(k + 1) * d].copy_from_slice(sigma);
-                rec.v[i][k * d..(k + 1) * d].copy_from_slice(v);
-            }
+            rec.t[row] = t;
+            rec.xi[row * nq..(row + 1) * nq].copy_from_slice(&self.xi);
+            rec.zeta[row * nv..(row + 1) * nv].copy_from_slice(&self.zeta);
+            rec.tau[row * nv..(row + 1) * nv].copy_from_slice(self.cd.tau.as_slice());
+            self.rows = row + 1;
         }
-        self.ctrl.solve(&mut self.cd, &self.a, Projectors::Skip);
-        // With actuators, allocate first: a saturated allocation that cannot realize tau holds
-        // the laws' integrators (conditional-integration anti-windup, as uvms_osc.simulate).
-        let mut held = false;
-        if let Some(act) = &mut self.actuation {
-            if self.cd.tau.iter().all(|x| x.is_finite()) {
-                act.alloc.allocate(&self.estimate, &self.edata, &mut act.ad, self.cd.tau.as_slice());
-                held = act.saturated_allocation(self.cd.tau.as_slice());
-            }
-        }
-        for i in 0..self.laws.len() {
-            let w =
-                if held { &self.zero_weights[..self.ctrl.dims[i]] } else { self.cd.weights[i].as_slice() };
-            self.laws[i].advance(self.dt, &self.cd.U[i], w, self.cd.rank[i]);
-            self.rec.rank[i][k] = self.cd.rank[i] as i64;
-        }
-        let rec = &mut self.rec;
-        rec.t[k] = t;
-        rec.xi[k * nq..(k + 1) * nq].copy_from_slice(&self.xi);
-        rec.zeta[k * nv..(k + 1) * nv].copy_from_slice(&self.zeta);
-        rec.tau[k * nv..(k + 1) * nv].copy_from_slice(self.cd.tau.as_slice());
         self.k = k + 1;
-        if self.cd.tau.iter().any(|x| !x.is_finite()) {
+        if control && self.cd.tau.iter().any(|x| !x.is_finite()) {
             self.status = Some(format!("non-finite control force at t={t:.4}"));
             return false;
         }
         let flow = self.current.as_ref().map(|c| c.at(t));
         if let Some(act) = &mut self.actuation {
-            // controller -> allocation (above; the estimate's kinematics at xi, from `prepare`)
-            // -> actuator lag toward the command, clipped -> the plant gets A_plant(xi) u_actual.
+            // u_command (held) => actuator lag toward it, clipped => u_actual
+            // => the plant gets A_plant(xi) u_actual. On a control step the estimate's
+            // kinematics at xi, from `prepare`, serve when they are the plant's.
             act.lag.update(&act.ad.u);
-            if self.share_kinematics {
+            if self.share_kinematics && control {
                 actuation_matrix(&self.plant, &self.edata, &mut act.A_plant);
             } else {
                 forward_kinematics(&self.plant, &mut self.pdata, &self.xi);
@@ -397,12 +459,15 @@ impl SimState {
                 }
                 act.tau_applied[r] = s;
             }
-            let rec = &mut self.rec;
-            rec.u_command[k * na..(k + 1) * na].copy_from_slice(&act.ad.u);
-            rec.u_actual[k * na..(k + 1) * na].copy_from_slice(&act.lag.u);
-            rec.residual[k * nv..(k + 1) * nv].copy_from_slice(act.ad.residual.as_slice());
-            rec.tau_applied[k * nv..(k + 1) * nv].copy_from_slice(act.tau_applied.as_slice());
+            if record {
+                let rec = &mut self.rec;
+                rec.u_command[row * na..(row + 1) * na].copy_from_slice(&act.ad.u);
+                rec.u_actual[row * na..(row + 1) * na].copy_from_slice(&act.lag.u);
+                rec.residual[row * nv..(row + 1) * nv].copy_from_slice(act.ad.residual.as_slice());
+                rec.tau_applied[row * nv..(row + 1) * nv].copy_from_slice(act.tau_applied.as_slice());
+            }
         }
+        // applied tau, flow => (xi, zeta) over dt
         let applied = match &self.actuation {
             Some(act) => act.tau_applied.as_slice(),
             None => self.cd.tau.as_slice(),
@@ -425,6 +490,24 @@ impl SimState {
             return false;
         }
         true
+    }
+
+    /// Row `row` of every task's recording from the current task numbers: the reference and
+    /// value, error, rate, acceleration and (GSTA) `sigma`, `v`.
+    fn record_tasks(&mut self, row: usize) {
+        let rec = &mut self.rec;
+        for i in 0..self.ctrl.tasks.len() {
+            let (d, vd) = (self.ctrl.dims[i], self.value_dims[i]);
+            rec.reference[i][row * vd..(row + 1) * vd].copy_from_slice(&self.rv[i][..vd]);
+            rec.value[i][row * vd..(row + 1) * vd].copy_from_slice(&self.val[i][..vd]);
+            rec.error[i][row * d..(row + 1) * d].copy_from_slice(&self.e[i]);
+            rec.error_rate[i][row * d..(row + 1) * d].copy_from_slice(&self.ed[i]);
+            rec.acceleration[i][row * d..(row + 1) * d].copy_from_slice(&self.a[self.cd.rows(i)]);
+            if let Some((sigma, v)) = self.laws[i].state() {
+                rec.sigma[i][row * d..(row + 1) * d].copy_from_slice(sigma);
+                rec.v[i][row * d..(row + 1) * d].copy_from_slice(v);
+            }
+        }
     }
 
     /// Up to `n` steps; returns how many were taken.

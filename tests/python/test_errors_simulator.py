@@ -63,7 +63,7 @@ def test_simulator_construction_errors(study):
     expect(ValueError, _sim, study, xi0=np.r_[sc.xi0[:3], 0.0, 0.0, 0.0, 0.0, sc.xi0[7:]], match="quaternion")
     expect(ValueError, _sim, study, zeta0=np.full(14, np.nan), match=r"^zeta0.*finite")
     for dt, t_final in ((0.0, 1.0), (-0.01, 1.0), (float("nan"), 1.0), (0.01, -1.0), (0.01, float("inf"))):
-        expect(ValueError, _sim, study, dt=dt, t_final=t_final, match="dt")
+        expect(ValueError, _sim, study, dt=dt, t_final=t_final, match=r"dt|t_final")
     expect(ValueError, _sim, study, integrator="foo", match="integrator")
     expect(
         ValueError,

@@ -14,7 +14,7 @@ use std::sync::{Arc, Mutex};
 use uvms_osc_core::actuators::{ActuatorLag, Allocator};
 use uvms_osc_core::algorithms::{
     crba, factor_mass_matrix, forward_dynamics, forward_dynamics_in, forward_kinematics, forward_velocity,
-    frame_bias_acceleration, frame_jacobian, rnea, step, Integrator, Terms,
+    frame_bias_acceleration, frame_jacobian, rnea, step, step_in, Integrator, Terms,
 };
 use uvms_osc_core::control::{Projectors, RankTransition};
 use uvms_osc_core::hydro::current::{Current, Flow};
@@ -203,11 +203,21 @@ fn hot_path_does_not_allocate() {
         ("algorithms::step (Euler)", Integrator::Euler),
         ("algorithms::step (RK4)", Integrator::Rk4),
         ("algorithms::step (EulerExp)", Integrator::EulerExp),
+        ("algorithms::step (Implicit)", Integrator::Implicit),
     ] {
         let (mut x, mut z) = (xi.clone(), zeta.clone());
         report
             .push((name, allocations(|| step(&plant, &mut pd, &mut x, &mut z, &tau, 0.01, method).unwrap())));
     }
+
+    let flow = Current::Constant { velocity: nalgebra::Vector3::new(0.2, 0.1, 0.0) }.at(0.0);
+    let (mut x, mut z) = (xi.clone(), zeta.clone());
+    report.push((
+        "algorithms::step_in (Implicit, current)",
+        allocations(|| {
+            step_in(&plant, &mut pd, &mut x, &mut z, &tau, 0.01, Integrator::Implicit, Some(&flow)).unwrap()
+        }),
+    ));
 
     let (plant, estimate) = (Arc::new(plant), Arc::new(model));
     for (name, gsta, method) in [
@@ -239,6 +249,19 @@ fn hot_path_does_not_allocate() {
         "sim::SimState::step (GSTA, smooth, with actuators)",
         allocations(|| assert!(sim.step(), "{:?}", sim.status)),
     ));
+
+    // A control period of 5 steps: 10 calls take control updates and held steps.
+    for (name, record_steps) in [
+        ("sim::SimState::step (GSTA, implicit, control_dt = 5 dt, actuators)", false),
+        ("sim::SimState::step (... record every step)", true),
+    ] {
+        let mut sim = study_sim(plant.clone(), estimate.clone(), true, 100, Integrator::Implicit)
+            .with_control(Some(0.05), record_steps)
+            .unwrap()
+            .with_actuators(Allocator::new(&estimate, None, 1e-6).unwrap())
+            .unwrap();
+        report.push((name, allocations(|| assert!(sim.step(), "{:?}", sim.status))));
+    }
 
     for (name, n) in &report {
         eprintln!("{name:<50} {n} allocations in 10 calls");

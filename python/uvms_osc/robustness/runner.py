@@ -110,12 +110,15 @@ def run_chunk(context: dict, runs: list, threads: int | None = 1) -> tuple[list,
     """Run a chunk of runs natively and summarise each (what a scheduler's task does).
 
     ``context``: ``controller_spec`` (schema dict), ``scenario`` (a name in
-    :data:`SCENARIOS`), ``scenario_kwargs``, ``t_final``, ``dt``. ``runs``: dicts with
+    :data:`SCENARIOS`), ``scenario_kwargs``, ``t_final``, ``dt``, and optionally ``options``
+    (:meth:`uvms_osc.RunOptions.to_dict`: the integrator, control period and recording of
+    every run; ``t_final`` and ``dt`` above override it). ``runs``: dicts with
     ``scale, case, law, seed, plant`` (schema dict), ``current`` (None or a 3-vector),
     ``factors``, ``keep``. Plain data in, plain data out: ``(rows, kept)`` with ``kept``
     mapping ``(scale, case, law)`` to the full :class:`~uvms_osc.SimulationResult`.
     """
     from .._core import Model, Simulator, TaskPriorityController, run_batch
+    from ..options import RunOptions
 
     estimate = Model.from_dict(context["controller_spec"])
     sc = _scenario(context, estimate)
@@ -125,6 +128,8 @@ def run_chunk(context: dict, runs: list, threads: int | None = 1) -> tuple[list,
         try:
             plant = Model.from_dict(run["plant"])
             kw = {} if run.get("current") is None else {"current": run["current"]}
+            if context.get("options") is not None:
+                kw["options"] = RunOptions.from_dict(context["options"], "context.options")
             sim = Simulator(
                 plant,
                 controller,
@@ -148,7 +153,7 @@ def run_chunk(context: dict, runs: list, threads: int | None = 1) -> tuple[list,
         t = out["t"]
         for b, (i, sim) in enumerate(zip(slots, sims)):
             run = runs[i]
-            k = int(out["steps"][b])
+            k = int(out["rows"][b])
             row = {key: run[key] for key in ("scale", "case", "law", "seed")}
             row["status"] = out["status"][b]
             row.update(

@@ -1,0 +1,136 @@
+"""The loop targets of the control-period / implicit-integrator work, measured.
+
+Builds the BlueROV2-Alpha study through the existing scenario and study functions
+(``uvms_osc.scenarios.bluerov2_alpha``, ``uvms_osc.study_bluerov2_alpha.summarize``) and runs
+its four runs natively with :class:`uvms_osc.RunOptions` (a control period, an integrator and
+a step), then compares each tracking RMS of the summaries.
+
+    PYTHONPATH=python python benches/loop_targets.py targets      # the 2 % targets
+    PYTHONPATH=python python benches/loop_targets.py stability    # largest stable dt each
+    PYTHONPATH=python python benches/loop_targets.py throughput   # sim s per wall s
+
+Nothing here is a test: it prints numbers (wall times are the host's, shared or not).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+from uvms_osc import RunOptions, Simulator, TaskPriorityController
+from uvms_osc.scenarios.bluerov2_alpha import bluerov2_alpha_scenario
+from uvms_osc.study_bluerov2_alpha import RUNS, summarize
+from uvms_osc.vehicles import bluerov2_alpha as vehicle
+
+CONTROL_DT = 0.01
+
+
+def run_study(options: RunOptions, runs=tuple(RUNS)) -> tuple[dict, dict]:
+    """Every run of the study under ``options``: ``({run: summary}, {run: wall s})``."""
+    estimate = vehicle.model(vehicle.NOMINAL)
+    sc = bluerov2_alpha_scenario(estimate, t_final=options.t_final, dt=options.dt)
+    ctrl = TaskPriorityController(estimate, sc.tasks, rank_threshold=sc.rank_threshold)
+    out, wall = {}, {}
+    for name in runs:
+        law, params = RUNS[name]
+        plant = estimate if params == "NOMINAL" else vehicle.model(getattr(vehicle, params))
+        t0 = time.perf_counter()
+        sim = Simulator(plant, ctrl, sc.laws(law), sc.references, sc.xi0, sc.zeta0, options=options)
+        sim.run()
+        wall[name] = time.perf_counter() - t0
+        out[name] = summarize(sim.result(), estimate)
+    return out, wall
+
+
+def rms_leaves(d, path=""):
+    """Every tracking RMS of a summary entry: ``{path: value}``."""
+    out = {}
+    if isinstance(d, dict):
+        for k, v in d.items():
+            if k == "base_force_oscillation":
+                continue
+            if k == "rms" and isinstance(v, float):
+                out[path] = v
+            elif k == "rms_per_coordinate_reachable_part":
+                for i, x in enumerate(v):
+                    out[f"{path}/{k}[{i}]"] = x
+            else:
+                out.update(rms_leaves(v, f"{path}/{k}" if path else k))
+    return out
+
+
+def compare(a: dict, b: dict) -> float:
+    """The largest relative difference of the tracking RMS of two summaries (every run)."""
+    worst = 0.0
+    for run in a:
+        x, y = rms_leaves(a[run]), rms_leaves(b[run])
+        for key in x:
+            if x[key] is None or y.get(key) is None:
+                continue
+            worst = max(worst, abs(x[key] - y[key]) / max(abs(y[key]), 1e-300))
+    return worst
+
+
+def targets(t_final: float) -> dict:
+    ref, _ = run_study(RunOptions(dt=0.0005, t_final=t_final, integrator="rk4", control_dt=CONTROL_DT))
+    report = {"reference": "rk4 at dt = 0.5 ms, control_dt = 10 ms"}
+    for integrator, dt, runs in (
+        ("implicit", 0.01, tuple(RUNS)),
+        ("euler", 0.002, ("pd", "gsta")),
+        ("implicit", 0.005, tuple(RUNS)),
+    ):
+        got, _ = run_study(RunOptions(dt=dt, t_final=t_final, integrator=integrator, control_dt=CONTROL_DT), runs)
+        key = f"{integrator} at dt = {dt * 1e3:g} ms"
+        report[key] = {
+            "status": {r: s["status"] for r, s in got.items()},
+            "max_relative_rms_difference": compare(got, {r: ref[r] for r in got}),
+            "per_run": {r: compare({r: got[r]}, {r: ref[r]}) for r in got},
+        }
+    return report
+
+
+def stability(t_final: float) -> dict:
+    """For each integrator, every dt (a divisor of the 10 ms control period) whose four runs
+    all finish ok; the largest is the answer."""
+    report = {}
+    for integrator in ("euler", "euler_exp", "rk4", "implicit"):
+        ok = []
+        for dt in (0.01, 0.005, 0.0025, 0.002, 0.001):
+            got, _ = run_study(RunOptions(dt=dt, t_final=t_final, integrator=integrator, control_dt=CONTROL_DT))
+            status = {r: s["status"] for r, s in got.items()}
+            if all(s == "ok" for s in status.values()):
+                ok.append(dt)
+                break  # the largest stable one
+            report.setdefault(integrator + " failures", {})[f"{dt * 1e3:g} ms"] = status
+        report[integrator] = ok[0] if ok else None
+    return report
+
+
+def throughput(t_final: float) -> dict:
+    """Simulated seconds per wall second of the whole study (4 runs), side by side."""
+    report = {}
+    for _ in range(2):  # alternate twice, keep the best of each
+        for integrator, dt in (("implicit", 0.01), ("euler", 0.002)):
+            _, wall = run_study(RunOptions(dt=dt, t_final=t_final, integrator=integrator, control_dt=CONTROL_DT))
+            key = f"{integrator} at dt = {dt * 1e3:g} ms"
+            rate = len(wall) * t_final / sum(wall.values())
+            report[key] = max(report.get(key, 0.0), rate)
+    a, b = report["implicit at dt = 10 ms"], report["euler at dt = 2 ms"]
+    report["ratio implicit / euler"] = a / b
+    return report
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("what", choices=("targets", "stability", "throughput"))
+    p.add_argument("--t-final", type=float, default=50.0)
+    a = p.parse_args(argv)
+    out = {"targets": targets, "stability": stability, "throughput": throughput}[a.what](a.t_final)
+    print(json.dumps(out, indent=2, default=lambda x: float(x) if isinstance(x, np.floating) else str(x)))
+
+
+if __name__ == "__main__":
+    main()
