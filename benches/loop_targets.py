@@ -74,21 +74,39 @@ def compare(a: dict, b: dict) -> float:
     return worst
 
 
+def worst_leaves(a: dict, b: dict, n: int = 5) -> dict:
+    """The ``n`` tracking RMS of each run that differ most (relative), with both values."""
+    out = {}
+    for run in a:
+        x, y = rms_leaves(a[run]), rms_leaves(b[run])
+        rel = {
+            k: (abs(x[k] - y[k]) / max(abs(y[k]), 1e-300), x[k], y[k])
+            for k in x
+            if x[k] is not None and y.get(k) is not None
+        }
+        out[run] = dict(sorted(rel.items(), key=lambda kv: -kv[1][0])[:n])
+    return out
+
+
 def targets(t_final: float) -> dict:
     ref, _ = run_study(RunOptions(dt=0.0005, t_final=t_final, integrator="rk4", control_dt=CONTROL_DT))
-    report = {"reference": "rk4 at dt = 0.5 ms, control_dt = 10 ms"}
+    report = {"reference": "rk4 at dt = 0.5 ms, control_dt = 10 ms", "summaries": {"rk4 0.5 ms": ref}}
     for integrator, dt, runs in (
         ("implicit", 0.01, tuple(RUNS)),
         ("euler", 0.002, ("pd", "gsta")),
         ("implicit", 0.005, tuple(RUNS)),
     ):
-        got, _ = run_study(RunOptions(dt=dt, t_final=t_final, integrator=integrator, control_dt=CONTROL_DT), runs)
+        got, _ = run_study(
+            RunOptions(dt=dt, t_final=t_final, integrator=integrator, control_dt=CONTROL_DT), runs
+        )
         key = f"{integrator} at dt = {dt * 1e3:g} ms"
         report[key] = {
             "status": {r: s["status"] for r, s in got.items()},
             "max_relative_rms_difference": compare(got, {r: ref[r] for r in got}),
             "per_run": {r: compare({r: got[r]}, {r: ref[r]}) for r in got},
+            "worst": worst_leaves(got, {r: ref[r] for r in got}),
         }
+        report["summaries"][key] = got
     return report
 
 
@@ -99,7 +117,9 @@ def stability(t_final: float) -> dict:
     for integrator in ("euler", "euler_exp", "rk4", "implicit"):
         ok = []
         for dt in (0.01, 0.005, 0.0025, 0.002, 0.001):
-            got, _ = run_study(RunOptions(dt=dt, t_final=t_final, integrator=integrator, control_dt=CONTROL_DT))
+            got, _ = run_study(
+                RunOptions(dt=dt, t_final=t_final, integrator=integrator, control_dt=CONTROL_DT)
+            )
             status = {r: s["status"] for r, s in got.items()}
             if all(s == "ok" for s in status.values()):
                 ok.append(dt)
@@ -114,7 +134,9 @@ def throughput(t_final: float) -> dict:
     report = {}
     for _ in range(2):  # alternate twice, keep the best of each
         for integrator, dt in (("implicit", 0.01), ("euler", 0.002)):
-            _, wall = run_study(RunOptions(dt=dt, t_final=t_final, integrator=integrator, control_dt=CONTROL_DT))
+            _, wall = run_study(
+                RunOptions(dt=dt, t_final=t_final, integrator=integrator, control_dt=CONTROL_DT)
+            )
             key = f"{integrator} at dt = {dt * 1e3:g} ms"
             rate = len(wall) * t_final / sum(wall.values())
             report[key] = max(report.get(key, 0.0), rate)
