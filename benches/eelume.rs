@@ -18,6 +18,9 @@
 //!   joint motors can deliver within +-40 N / +-40 N m (the study's regularization 1e-6);
 //!   `allocate_saturated`: the same `tau` times 4, beyond the limits (active-set iterations)
 //! - `closed_loop_step_actuated`: `closed_loop_step` with the allocator and the thruster lag
+//! - `step_euler`, `step_implicit`: one plant step `algorithms::step` (dt = 0.01 s) with
+//!   `Integrator::Euler` and `Integrator::Implicit` (the linearly implicit step)
+//! - `closed_loop_step_implicit`: `closed_loop_step` with the plant on `Integrator::Implicit`
 //!
 //! Run: `cargo bench --bench eelume -- --warm-up-time 1 --measurement-time 2`.
 #![allow(non_snake_case)]
@@ -33,7 +36,7 @@ use std::sync::Arc;
 use uvms_osc_core::actuators::Allocator;
 use uvms_osc_core::algorithms::actuation_matrix;
 use uvms_osc_core::algorithms::{
-    crba, forward_dynamics, forward_kinematics, frame_jacobian, rnea, Integrator, Terms,
+    crba, forward_dynamics, forward_kinematics, frame_jacobian, rnea, step, Integrator, Terms,
 };
 use uvms_osc_core::control::eigen::symmetric_eigen;
 use uvms_osc_core::control::Projectors;
@@ -79,6 +82,17 @@ fn benches(c: &mut Criterion) {
             black_box(out[0])
         })
     });
+    for (name, method) in [("step_euler", Integrator::Euler), ("step_implicit", Integrator::Implicit)] {
+        let (mut x, mut z) = (xi.clone(), zeta.clone());
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                x.copy_from_slice(&xi);
+                z.copy_from_slice(&zeta);
+                step(&model, &mut d, &mut x, &mut z, black_box(&tau), 0.01, method).unwrap();
+                black_box(z[0])
+            })
+        });
+    }
     g.bench_function("frame_jacobian", |b| {
         b.iter(|| {
             forward_kinematics(&model, &mut d, black_box(&xi));
@@ -161,6 +175,16 @@ fn benches(c: &mut Criterion) {
         .with_actuators(Allocator::new(&estimate, None, 1e-6).unwrap())
         .unwrap();
     g.bench_function("closed_loop_step_actuated", |b| {
+        b.iter(|| {
+            if sim.done() {
+                assert!(sim.status.is_none(), "{:?}", sim.status);
+                sim.reset();
+            }
+            black_box(sim.step())
+        })
+    });
+    let mut sim = study_sim(plant.clone(), estimate.clone(), true, n_steps, Integrator::Implicit);
+    g.bench_function("closed_loop_step_implicit", |b| {
         b.iter(|| {
             if sim.done() {
                 assert!(sim.status.is_none(), "{:?}", sim.status);

@@ -22,7 +22,7 @@ use std::hint::black_box;
 use std::sync::Arc;
 use uvms_osc_core::actuators::Allocator;
 use uvms_osc_core::algorithms::{
-    crba, forward_dynamics, forward_kinematics, frame_jacobian, rnea, Integrator, Terms,
+    crba, forward_dynamics, forward_kinematics, frame_jacobian, rnea, step, Integrator, Terms,
 };
 use uvms_osc_core::control::eigen::symmetric_eigen;
 use uvms_osc_core::control::Projectors;
@@ -38,7 +38,7 @@ fn run_kernel(n: usize, f: &mut dyn FnMut()) {
 
 const IDS: &str = "mass_matrix bias_forces damping forward_dynamics frame_jacobian osc_torque \
                    osc_torque_projectors eigen_6x6 eigen_8x8 closed_loop_step \
-                   closed_loop_step_actuated";
+                   closed_loop_step_actuated step_euler step_implicit closed_loop_step_implicit";
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).filter(|a| a != "--bench").collect();
@@ -109,10 +109,21 @@ fn main() {
                 black_box(w[0]);
             })
         }
-        "closed_loop_step" => {
+        "step_euler" | "step_implicit" => {
+            let method = if id == "step_euler" { Integrator::Euler } else { Integrator::Implicit };
+            let (mut x, mut z) = (xi.clone(), zeta.clone());
+            run_kernel(n, &mut || {
+                x.copy_from_slice(&xi);
+                z.copy_from_slice(&zeta);
+                step(&model, &mut d, &mut x, &mut z, black_box(&tau), 0.01, method).unwrap();
+                black_box(z[0]);
+            })
+        }
+        "closed_loop_step" | "closed_loop_step_implicit" => {
             let plant = Arc::new(eelume_perturbed());
             let estimate = Arc::new(model.clone());
-            let mut sim = study_sim(plant, estimate, true, n.max(1), Integrator::Euler);
+            let method = if id == "closed_loop_step" { Integrator::Euler } else { Integrator::Implicit };
+            let mut sim = study_sim(plant, estimate, true, n.max(1), method);
             run_kernel(n, &mut || {
                 black_box(sim.step());
             });

@@ -116,7 +116,7 @@ def stability(t_final: float) -> dict:
     report = {}
     for integrator in ("euler", "euler_exp", "rk4", "implicit"):
         ok = []
-        for dt in (0.01, 0.005, 0.0025, 0.002, 0.001):
+        for dt in (0.01, 0.005, 0.0025, 0.002, 0.001, 0.0005):
             got, _ = run_study(
                 RunOptions(dt=dt, t_final=t_final, integrator=integrator, control_dt=CONTROL_DT)
             )

@@ -32,3 +32,23 @@ pub fn damping_derivative(model: &Model, data: &mut Data, flow: Option<&Flow>) {
     }
     composite_matrix(model, &data.X_P, &mut data.Kd, &mut data.H);
 }
+
+/// `data.M = M + h H`, the iteration matrix of the linearly implicit step, in one
+/// composite-rigid-body pass over `I_i + h K_i` (the link inertias plus `h` times the damping
+/// derivatives), at the link velocities `data.V` as for [`damping_derivative`]. Cheaper than
+/// `crba` and `damping_derivative` apart (one tree pass instead of two).
+pub fn implicit_matrix(model: &Model, data: &mut Data, flow: Option<&Flow>, h: f64) {
+    for (i, link) in model.links.iter().enumerate() {
+        data.Ic[i] = match &link.damping {
+            None => link.inertia,
+            Some(d) => {
+                let K = match flow {
+                    None => d.derivative(&data.V[i]),
+                    Some(fl) => d.derivative(&(data.V[i] - link_current(&data.X_I[i].R, fl))),
+                };
+                link.inertia + K * h
+            }
+        };
+    }
+    composite_matrix(model, &data.X_P, &mut data.Ic, &mut data.M);
+}

@@ -3,8 +3,8 @@
 //! The quaternion is renormalised after every step.
 use crate::algorithms::dynamics::cholesky_in_place;
 use crate::algorithms::{
-    configuration_rate, crba, damping_derivative, forward_dynamics_in, forward_kinematics, rnea_in,
-    solve_mass_matrix, Terms,
+    configuration_rate, forward_dynamics_in, forward_kinematics, implicit_matrix, rnea_in, solve_mass_matrix,
+    Terms,
 };
 use crate::data::Data;
 use crate::error::{Error, Result};
@@ -23,6 +23,7 @@ pub enum Integrator {
     /// Linearly implicit Euler in the damping (MuJoCo's `implicitfast`):
     /// `zeta+ = zeta + h (M + h H)^-1 (tau - n)`, `H = dD(zeta) zeta / dzeta`
     /// (`damping_derivative`); the configuration follows by the exponential map with `zeta+`.
+    /// Leaves `M + h H` (not `M`) in `data.M`.
     Implicit,
 }
 
@@ -118,18 +119,14 @@ fn step_with(
             // (M + h H) (zeta+ - zeta) = h (tau - n(xi, zeta)): one Cholesky solve.
             let rhs = &mut s[..nv];
             forward_kinematics(model, data, xi);
-            crba(model, data);
             let mut n = std::mem::replace(&mut data.n, nalgebra::DVector::zeros(0));
             rnea_in(model, data, zeta, None, Terms::ALL, flow, n.as_mut_slice());
             for i in 0..nv {
                 rhs[i] = tau[i] - n[i];
             }
             data.n = n;
-            damping_derivative(model, data, flow); // data.V from rnea_in
-            for (hk, mk) in data.H.as_mut_slice().iter_mut().zip(data.M.as_slice()) {
-                *hk = mk + dt * *hk;
-            }
-            cholesky_in_place(&data.H, &mut data.L)?;
+            implicit_matrix(model, data, flow, dt); // M + dt H into data.M; data.V from rnea_in
+            cholesky_in_place(&data.M, &mut data.L)?;
             solve_mass_matrix(&data.L, rhs);
             for k in 0..nv {
                 zeta[k] += dt * rhs[k];

@@ -9,7 +9,7 @@ pub mod kinematics;
 pub mod rnea;
 
 pub use crba::{composite_matrix, crba};
-pub use damping_derivative::damping_derivative;
+pub use damping_derivative::{damping_derivative, implicit_matrix};
 pub use dynamics::{
     configuration_rate, factor_mass_matrix, forward_dynamics, forward_dynamics_in, inverse_dynamics,
     inverse_from_cholesky, kinetic_energy, solve_mass_matrix,

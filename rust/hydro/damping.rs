@@ -156,27 +156,28 @@ impl Damping {
                 let l = *length;
                 let n = *segments;
                 let h = l / n as f64;
-                // Weighted sums of G = c I + u u^T / c and of x G, x^2 G over the nodes.
-                let mut s = [[0.0f64; 3]; 3]; // s[power of x][g11, g12, g22]
+                // Weighted sums of G = c I + u u^T / c (g11, g12, g22) and of x G, x^2 G over
+                // the nodes (a[p][.]: the sums weighted by x^p).
+                let mut a = [[0.0f64; 3]; 3];
                 for k in 0..=n {
                     let x = k as f64 * h;
                     let wt = if k == 0 || k == n { 0.5 * h } else { h };
                     let (vy, vz) = (v + x * r, w - x * q);
-                    let c = (vy * vy + vz * vz).sqrt();
-                    if !(c > 0.0) {
+                    let c2 = vy * vy + vz * vz;
+                    if !(c2 > 0.0) {
                         continue;
                     }
-                    let g = [c + vy * vy / c, vy * vz / c, c + vz * vz / c];
-                    let mut xp = wt;
-                    for sp in s.iter_mut() {
-                        for (a, b) in sp.iter_mut().zip(g) {
-                            *a += xp * b;
-                        }
-                        xp *= x;
+                    let c = c2.sqrt();
+                    let wc = wt / c; // weight / c
+                    let g = [wc * (c2 + vy * vy), wc * (vy * vz), wc * (c2 + vz * vz)];
+                    let (wx, wxx) = (x, x * x);
+                    for j in 0..3 {
+                        a[0][j] += g[j];
+                        a[1][j] += wx * g[j];
+                        a[2][j] += wxx * g[j];
                     }
                 }
-                let kc = *k_c;
-                let [a0, a1, a2] = s.map(|t| t.map(|x| kc * x));
+                let [a0, a1, a2] = a.map(|t| t.map(|x| k_c * x));
                 let mut K = M6::zeros();
                 // Indices (1, 2, 4, 5) = (v, w, q, r); B = [[1, 0, 0, x], [0, 1, -x, 0]].
                 let put = |K: &mut M6, i: usize, j: usize, x: f64| {
