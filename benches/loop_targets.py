@@ -1,9 +1,9 @@
 """The loop targets of the control-period / implicit-integrator work, measured.
 
-Builds the BlueROV2-Alpha study through the existing scenario and study functions
-(``uvms_osc.scenarios.bluerov2_alpha``, ``uvms_osc.study_bluerov2_alpha.summarize``) and runs
-its four runs natively with :class:`uvms_osc.RunOptions` (a control period, an integrator and
-a step), then compares each tracking RMS of the summaries.
+Runs the shipped BlueROV2-Alpha study through the study engine (:func:`uvms_osc.studies.run`,
+its four runs natively) with the run options overridden (a control period, an integrator and
+a step: the study file's ``[run]`` table, i.e. :class:`uvms_osc.RunOptions`), then compares
+each tracking RMS of the summaries.
 
     PYTHONPATH=python python benches/loop_targets.py targets      # the 2 % targets
     PYTHONPATH=python python benches/loop_targets.py stability    # largest stable dt each
@@ -16,33 +16,32 @@ from __future__ import annotations
 
 import argparse
 import json
-import time
 
 import numpy as np
 
-from uvms_osc import RunOptions, Simulator, TaskPriorityController
-from uvms_osc.scenarios.bluerov2_alpha import bluerov2_alpha_scenario
-from uvms_osc.study_bluerov2_alpha import RUNS, summarize
-from uvms_osc.vehicles import bluerov2_alpha as vehicle
+from uvms_osc import studies
 
 CONTROL_DT = 0.01
+RUNS = ("pd", "gsta", "pd_perfect", "gsta_perfect")
 
 
-def run_study(options: RunOptions, runs=tuple(RUNS)) -> tuple[dict, dict]:
-    """Every run of the study under ``options``: ``({run: summary}, {run: wall s})``."""
-    estimate = vehicle.model(vehicle.NOMINAL)
-    sc = bluerov2_alpha_scenario(estimate, t_final=options.t_final, dt=options.dt)
-    ctrl = TaskPriorityController(estimate, sc.tasks, rank_threshold=sc.rank_threshold)
-    out, wall = {}, {}
-    for name in runs:
-        law, params = RUNS[name]
-        plant = estimate if params == "NOMINAL" else vehicle.model(getattr(vehicle, params))
-        t0 = time.perf_counter()
-        sim = Simulator(plant, ctrl, sc.laws(law), sc.references, sc.xi0, sc.zeta0, options=options)
-        sim.run()
-        wall[name] = time.perf_counter() - t0
-        out[name] = summarize(sim.result(), estimate)
-    return out, wall
+def run_study(run: dict, runs=RUNS) -> tuple[dict, dict]:
+    """Every run of the study under the run options ``run`` (dt, t_final, integrator,
+    control_dt): ``({run: summary entry}, {run: wall s})``."""
+    summary = studies.run(
+        "bluerov2-alpha",
+        runs=list(runs),
+        figures=False,
+        verbose=False,
+        overrides={"run": run},
+        diagnostics_every=0,
+    )
+    entries = {r: summary["runs"][r] for r in runs}
+    return entries, {r: e.get("wall_time_s") for r, e in entries.items()}
+
+
+def _opts(dt, integrator, t_final):
+    return {"dt": dt, "t_final": t_final, "integrator": integrator, "control_dt": CONTROL_DT}
 
 
 def rms_leaves(d, path=""):
@@ -89,16 +88,14 @@ def worst_leaves(a: dict, b: dict, n: int = 5) -> dict:
 
 
 def targets(t_final: float) -> dict:
-    ref, _ = run_study(RunOptions(dt=0.0005, t_final=t_final, integrator="rk4", control_dt=CONTROL_DT))
+    ref, _ = run_study(_opts(0.0005, "rk4", t_final))
     report = {"reference": "rk4 at dt = 0.5 ms, control_dt = 10 ms", "summaries": {"rk4 0.5 ms": ref}}
     for integrator, dt, runs in (
         ("implicit", 0.01, tuple(RUNS)),
         ("euler", 0.002, ("pd", "gsta")),
         ("implicit", 0.005, tuple(RUNS)),
     ):
-        got, _ = run_study(
-            RunOptions(dt=dt, t_final=t_final, integrator=integrator, control_dt=CONTROL_DT), runs
-        )
+        got, _ = run_study(_opts(dt, integrator, t_final), runs)
         key = f"{integrator} at dt = {dt * 1e3:g} ms"
         report[key] = {
             "status": {r: s["status"] for r, s in got.items()},
@@ -117,9 +114,7 @@ def stability(t_final: float) -> dict:
     for integrator in ("euler", "euler_exp", "rk4", "implicit"):
         ok = []
         for dt in (0.01, 0.005, 0.0025, 0.002, 0.001, 0.0005):
-            got, _ = run_study(
-                RunOptions(dt=dt, t_final=t_final, integrator=integrator, control_dt=CONTROL_DT)
-            )
+            got, _ = run_study(_opts(dt, integrator, t_final))
             status = {r: s["status"] for r, s in got.items()}
             if all(s == "ok" for s in status.values()):
                 ok.append(dt)
@@ -134,9 +129,7 @@ def throughput(t_final: float) -> dict:
     report = {}
     for _ in range(2):  # alternate twice, keep the best of each
         for integrator, dt in (("implicit", 0.01), ("euler", 0.002)):
-            _, wall = run_study(
-                RunOptions(dt=dt, t_final=t_final, integrator=integrator, control_dt=CONTROL_DT)
-            )
+            _, wall = run_study(_opts(dt, integrator, t_final))
             key = f"{integrator} at dt = {dt * 1e3:g} ms"
             rate = len(wall) * t_final / sum(wall.values())
             report[key] = max(report.get(key, 0.0), rate)
