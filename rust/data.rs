@@ -2,7 +2,7 @@
 //! sized at construction; the algorithms only overwrite it, so the hot path never allocates.
 use crate::model::Model;
 use crate::spatial::{Xform, M6, V6};
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DMatrix;
 
 #[derive(Clone, Debug)]
 pub struct Data {
@@ -23,10 +23,6 @@ pub struct Data {
     pub M: DMatrix<f64>,
     /// Lower Cholesky factor of `M` (valid after `factor_mass_matrix`).
     pub L: DMatrix<f64>,
-    /// Generalized bias forces `n` (nv).
-    pub n: DVector<f64>,
-    /// A work vector of length nv.
-    pub tmp: DVector<f64>,
     /// Integrator scratch: `6 (nq + nv)` numbers (RK4 stages and the trial state).
     pub integ: Vec<f64>,
     /// `K_i = d(D_i(nu_r) nu_r)/d nu_r` per link (6 x 6, link axes; zero without damping),
@@ -50,8 +46,6 @@ impl Data {
             Ic: vec![M6::zeros(); nb],
             M: DMatrix::zeros(nv, nv),
             L: DMatrix::zeros(nv, nv),
-            n: DVector::zeros(nv),
-            tmp: DVector::zeros(nv),
             integ: vec![0.0; 6 * (model.nq + nv)],
             Kd: vec![M6::zeros(); nb],
             H: DMatrix::zeros(nv, nv),

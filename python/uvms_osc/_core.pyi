@@ -26,6 +26,7 @@ __all__ = [
     "run_batch",
     "DEFAULT_RANK_THRESHOLD",
     "DEFAULT_TRANSITION_WIDTH",
+    "SATURATION_TOL",
     "__version__",
 ]
 
@@ -37,6 +38,9 @@ __version__: str
 DEFAULT_RANK_THRESHOLD: float
 #: The default width of the smooth rank transition's band, ``eps_i .. eps_i (1 + width)`` (1).
 DEFAULT_TRANSITION_WIDTH: float
+#: The relative allocation residual above which a saturated allocation holds the task laws'
+#: integrators (``uvms_osc.simulation.SATURATION_TOL``, the same number).
+SATURATION_TOL: float
 
 class ModelError(ValueError):
     """A model description that cannot be built; the message names the field path."""

@@ -677,8 +677,9 @@ def simulate(
 
 
 #: Relative size of the allocation residual above which a saturated allocation holds the
-#: task laws' integrators (``|A u - tau|_inf > SATURATION_TOL max(1, |tau|_inf)``).
-SATURATION_TOL = 1e-3
+#: task laws' integrators (``|A u - tau|_inf > SATURATION_TOL max(1, |tau|_inf)``): the one
+#: constant of the Rust core (``rust/sim/simulator.rs``), which the native loop uses too.
+SATURATION_TOL: float = _core.SATURATION_TOL
 
 
 def saturated_allocation(alloc, tau) -> bool:

@@ -7,7 +7,7 @@ use crate::error::{Error, Result};
 use crate::hydro::current::Flow;
 use crate::model::Model;
 use crate::spatial::{quat_to_rot, unit_quat};
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DMatrix;
 
 /// Lower Cholesky factor of `data.M` into `data.L`. Fails if `M` is not positive definite.
 pub fn factor_mass_matrix(data: &mut Data) -> Result<()> {
@@ -234,12 +234,11 @@ pub fn forward_dynamics_in(
     forward_kinematics(model, data, xi);
     crba(model, data);
     factor_mass_matrix(data)?;
-    let mut n = std::mem::replace(&mut data.n, DVector::zeros(0));
-    rnea_in(model, data, zeta, None, Terms::ALL, flow, n.as_mut_slice());
+    // n into `out`, then `out = tau - n` in place (the same subtraction, element by element).
+    rnea_in(model, data, zeta, None, Terms::ALL, flow, out);
     for i in 0..model.nv {
-        out[i] = tau[i] - n[i];
+        out[i] = tau[i] - out[i];
     }
-    data.n = n;
     solve_mass_matrix(&data.L, out);
     Ok(())
 }

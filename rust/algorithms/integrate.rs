@@ -119,12 +119,10 @@ fn step_with(
             // (M + h H) (zeta+ - zeta) = h (tau - n(xi, zeta)): one Cholesky solve.
             let rhs = &mut s[..nv];
             forward_kinematics(model, data, xi);
-            let mut n = std::mem::replace(&mut data.n, nalgebra::DVector::zeros(0));
-            rnea_in(model, data, zeta, None, Terms::ALL, flow, n.as_mut_slice());
+            rnea_in(model, data, zeta, None, Terms::ALL, flow, rhs); // n
             for i in 0..nv {
-                rhs[i] = tau[i] - n[i];
+                rhs[i] = tau[i] - rhs[i];
             }
-            data.n = n;
             implicit_matrix(model, data, flow, dt); // M + dt H into data.M; data.V from rnea_in
             cholesky_in_place(&data.M, &mut data.L)?;
             solve_mass_matrix(&data.L, rhs);

@@ -34,6 +34,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(pyo3::wrap_pyfunction!(sim::run_batch, m)?)?;
     m.add("DEFAULT_RANK_THRESHOLD", crate::control::DEFAULT_RANK_THRESHOLD)?;
     m.add("DEFAULT_TRANSITION_WIDTH", crate::control::DEFAULT_TRANSITION_WIDTH)?;
+    m.add("SATURATION_TOL", crate::sim::simulator::SATURATION_TOL)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
