@@ -93,6 +93,7 @@ def targets(t_final: float) -> dict:
     for integrator, dt, runs in (
         ("implicit", 0.01, tuple(RUNS)),
         ("euler", 0.002, ("pd", "gsta")),
+        ("euler", 0.001, ("pd", "gsta")),
         ("implicit", 0.005, tuple(RUNS)),
     ):
         got, _ = run_study(_opts(dt, integrator, t_final), runs)
