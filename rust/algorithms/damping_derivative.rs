@@ -14,21 +14,36 @@
 use crate::algorithms::crba::composite_matrix;
 use crate::data::Data;
 use crate::hydro::current::{link_current, Flow};
-use crate::model::Model;
-use crate::spatial::M6;
+use crate::hydro::damping::attached_derivative;
+use crate::model::{Link, Model};
+use crate::spatial::{M6, V6};
+
+/// `K = d d_i / d nu` of link `i` at its relative body velocity `nu`: its damping's, plus its
+/// attached bodies' (None when it has neither).
+#[inline]
+fn link_derivative(link: &Link, nu: &V6) -> Option<M6> {
+    let own = link.damping.as_ref().map(|d| d.derivative(nu));
+    if link.attached.is_empty() {
+        return own;
+    }
+    Some(own.unwrap_or_else(M6::zeros) + attached_derivative(&link.attached, nu))
+}
+
+/// The link's body velocity relative to the water, `V_i - V_c,i` (`V_i` without a current).
+#[inline]
+fn relative_velocity(data: &Data, i: usize, flow: Option<&Flow>) -> V6 {
+    match flow {
+        None => data.V[i],
+        Some(fl) => data.V[i] - link_current(&data.X_I[i].R, fl),
+    }
+}
 
 /// Fills `data.H` with the damping derivative at the link velocities `data.V` (computed by
 /// `forward_velocity` or `rnea` for this `zeta`, after `forward_kinematics`), in the current
 /// `flow` (None: still water).
 pub fn damping_derivative(model: &Model, data: &mut Data, flow: Option<&Flow>) {
     for (i, link) in model.links.iter().enumerate() {
-        data.Kd[i] = match &link.damping {
-            None => M6::zeros(),
-            Some(d) => match flow {
-                None => d.derivative(&data.V[i]),
-                Some(fl) => d.derivative(&(data.V[i] - link_current(&data.X_I[i].R, fl))),
-            },
-        };
+        data.Kd[i] = link_derivative(link, &relative_velocity(data, i, flow)).unwrap_or_else(M6::zeros);
     }
     composite_matrix(model, &data.X_P, &mut data.Kd, &mut data.H);
 }
@@ -39,15 +54,9 @@ pub fn damping_derivative(model: &Model, data: &mut Data, flow: Option<&Flow>) {
 /// `crba` and `damping_derivative` apart (one tree pass instead of two).
 pub fn implicit_matrix(model: &Model, data: &mut Data, flow: Option<&Flow>, h: f64) {
     for (i, link) in model.links.iter().enumerate() {
-        data.Ic[i] = match &link.damping {
+        data.Ic[i] = match link_derivative(link, &relative_velocity(data, i, flow)) {
             None => link.inertia,
-            Some(d) => {
-                let K = match flow {
-                    None => d.derivative(&data.V[i]),
-                    Some(fl) => d.derivative(&(data.V[i] - link_current(&data.X_I[i].R, fl))),
-                };
-                link.inertia + K * h
-            }
+            Some(K) => link.inertia + K * h,
         };
     }
     composite_matrix(model, &data.X_P, &mut data.Ic, &mut data.M);

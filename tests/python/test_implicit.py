@@ -42,7 +42,7 @@ def _damping_forces(m: ref.Model, xi, zeta, v_c):
     kin = m._kinematics(m._xi(xi))
     out = np.zeros(m.nv)
     for L, link in enumerate(m._links):
-        if link.damping is None:
+        if link.damping is None and not link.attached:
             continue
         nu = kin.J[L] @ zeta
         if v_c is not None:
@@ -260,3 +260,46 @@ def test_added_mass_inside_M_is_stable_where_the_explicit_added_mass_force_diver
     else:
         # Above it the iteration a_k = (X - m_A a_{k-1}) / m has the factor -m_A/m < -1.
         assert worst > 1e6 * a_true, f"expected divergence, largest |a| = {worst:.3g}"
+
+
+@pytest.mark.parametrize("current", CURRENTS, ids=["still", "current"])
+def test_damping_derivative_with_attached_bodies(current):
+    """Attached bodies (api.md ``links[i].attached``) enter H by the congruence of their
+    wrench, ``X^T K(X nu) X``; also on a link whose only damping is an attached body's."""
+    rng = np.random.default_rng(77)
+    d = random_model_dict(rng, 4, tree=False, damping="diagonal")
+    cyl = {
+        "kind": "slender_cylinder",
+        "radius": 0.08,
+        "length": 0.6,
+        "C_d1": 0.2,
+        "C_d4": 0.1,
+        "C_dC": 1.1,
+        "C_dL": 0.05,
+        "beta": 0.1,
+        "gamma": 0.2,
+        "segments": 7,
+    }
+    d["links"][1]["attached"] = [
+        {"name": "fin", "xyz": [0.3, -0.1, 0.2], "rpy": [0.3, -0.5, 1.1], "damping": cyl}
+    ]
+    d["links"][2].pop("damping")
+    d["links"][2]["attached"] = [
+        {"name": "pod", "xyz": [0.0, 0.2, 0.0], "rpy": [0.0, 0.4, 0.0], "damping": d["links"][3]["damping"]}
+    ]
+    ours, theirs = _core.Model.from_dict(d), ref.Model.from_dict(d)
+    xi, zeta = random_state(rng, 3, speed=1.0)
+    H = ours.damping_derivative(xi, zeta, current)
+    assert_close(H, theirs.damping_derivative(xi, zeta, current), tol=1e-10, unit=100.0, what="H")
+    h = 1e-6
+    fd = np.empty_like(H)
+    for j in range(ours.nv):
+        e = np.zeros(ours.nv)
+        e[j] = h
+        fd[:, j] = (
+            _damping_forces(theirs, xi, zeta + e, current) - _damping_forces(theirs, xi, zeta - e, current)
+        ) / (2 * h)
+    assert np.abs(H - fd).max() / np.abs(fd).max() < 1e-6
+    x1, z1 = ours.step(xi, zeta, np.zeros(ours.nv), 0.01, "implicit", current=current)
+    x2, z2 = theirs.step(xi, zeta, np.zeros(ours.nv), 0.01, "implicit", current=current)
+    assert_close(z1, z2, tol=1e-10, unit=100.0, what="implicit step")
