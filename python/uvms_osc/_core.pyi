@@ -176,6 +176,10 @@ class ControlFactors:
     ``CoreControlOutput``; each method converts one of its fields. Not constructible from
     Python."""
 
+    def jacobians(self) -> list[NDArray[np.float64]]:
+        """The task Jacobians ``J_i``, (d_i, nv) each."""
+    def mass_inverse(self) -> NDArray[np.float64]:
+        """``M^-1`` of the estimate, (nv, nv)."""
     def task_torques(self) -> list[NDArray[np.float64]]: ...
     def projectors(self) -> list[NDArray[np.float64]]:
         """``N_i`` (eq. 9), formed from the factors."""
@@ -187,14 +191,29 @@ class ControlFactors:
 @final
 class ThrusterAllocator:
     """``min ||W^(1/2) (A u - tau)||^2 + regularization ||u||^2`` within the actuator limits,
-    ``A = model.actuation_matrix(xi)`` (BVLS, allocation-free). ``model`` is a core ``Model``
-    or anything with ``to_dict()``. Pickles as ``(model, weights, regularization)``."""
+    ``A = model.actuation_matrix(xi)`` (BVLS, allocation-free). ``priority="tasks"``: first
+    the tasks' acceleration misses ``||J_i M^-1 (A u - tau)||`` in priority order
+    (lexicographic). ``model`` is a core ``Model`` or anything with ``to_dict()``. Pickles as
+    ``(model, weights, regularization, priority)``."""
 
     def __new__(
-        cls, model: Any, weights: float | ArrayLike | None = None, regularization: float = 0.0
+        cls,
+        model: Any,
+        weights: float | ArrayLike | None = None,
+        regularization: float = 0.0,
+        priority: str = "flat",
     ) -> Self: ...
-    def __reduce__(self) -> tuple[Any, tuple[Model, list[float], float]]: ...
-    def allocate(self, xi: ArrayLike, tau: ArrayLike) -> Allocation: ...
+    def __reduce__(self) -> tuple[Any, tuple[Model, list[float], float, str]]: ...
+    def allocate(
+        self,
+        xi: ArrayLike,
+        tau: ArrayLike,
+        jacobians: Sequence[ArrayLike] | None = None,
+        mass_inverse: ArrayLike | None = None,
+        limits: tuple[ArrayLike, ArrayLike] | None = None,
+    ) -> Allocation: ...
+    @property
+    def priority(self) -> str: ...
     @property
     def model(self) -> Model: ...
     @property
@@ -228,14 +247,19 @@ class Simulator:
         control_dt: float | None = None,
         record: str | None = None,
         options: RunOptions | None = None,
+        faults: Sequence[Any] | None = None,
+        tell_allocator: bool | None = None,
+        command_stage: str | None = None,
     ) -> Self:
         """``current``: None, a constant velocity (3,), a dict ``{"kind": "constant" |
         "sinusoid", ...}`` or an object with ``native_spec()`` (``uvms_osc.currents``).
         ``allocator``: real actuators between the controller and the plant. ``control_dt``:
         the control period (a multiple of ``dt``; None: ``dt``), ``record``: ``"control"``
-        (default) or ``"step"``. ``options``: a ``uvms_osc.RunOptions``; every keyword given
-        (not None) overrides its field. Without ``options``, ``t_final`` and ``dt`` are
-        required; ``integrator`` defaults to ``"euler"``."""
+        (default) or ``"step"``. ``faults``: ``uvms_osc.ThrusterFault``s (``tell_allocator``:
+        the allocator knows them; default True). ``command_stage``: ``"hold"`` (default),
+        ``"lag_inverse"`` or ``"lag_allocate"``. ``options``: a ``uvms_osc.RunOptions``; every
+        keyword given (not None) overrides its field. Without ``options``, ``t_final`` and
+        ``dt`` are required; ``integrator`` defaults to ``"euler"``."""
     def step(self) -> bool: ...
     def run(self, n_steps: int | None = None) -> int: ...
     def reset(self) -> None: ...
@@ -323,6 +347,7 @@ class GSTAKernel:
     def command(self) -> None:
         """``sigma``, ``a`` into the row and ``v_dot`` into its array (the native
         Simulator's GSTA command)."""
-    def advance(self, dt: float, factors: ControlFactors, held: bool) -> None:
+    def advance(self, dt: float, factors: ControlFactors, held: bool | Sequence[bool]) -> None:
         """``v += dt U_k diag(w) U_k^T v_dot`` per law, with the bases, weights and ranks of
-        the Rust controller's ``factors``; ``held``: zero weights (the anti-windup hold)."""
+        the Rust controller's ``factors``; ``held``: zero weights (the anti-windup hold), for
+        every law or per task of the controller."""

@@ -92,6 +92,18 @@ def _parser() -> argparse.ArgumentParser:
         "and joint-effort limits) and the thruster lag (a study whose vehicle has thrusters)",
     )
     r.add_argument(
+        "--fault",
+        action="append",
+        default=[],
+        metavar="J@T[:KIND=V]",
+        help="with --actuators: thruster J fails at T s (dead; or :stuck=N, :weak=S); repeatable",
+    )
+    r.add_argument(
+        "--fault-untold",
+        action="store_true",
+        help="with --fault: the allocator is not told of the faults (keeps the nominal limits)",
+    )
+    r.add_argument(
         "--rank-transition",
         choices=("hard", "smooth"),
         default=None,
@@ -386,6 +398,13 @@ def _reproduce(args) -> dict:
     ):
         if value is not None:
             run[key] = value
+    if args.fault:
+        from .actuators import ThrusterFault
+
+        if not args.actuators:
+            raise ValueError("--fault: needs --actuators")
+        run["faults"] = [ThrusterFault.parse(f).native_spec() for f in args.fault]
+        run["tell_allocator"] = not args.fault_untold
     overrides: list = list(args.overrides)
     if run:
         overrides.append({"run": run})

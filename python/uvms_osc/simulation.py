@@ -76,10 +76,13 @@ class SimulationResult:
     ``xi_final``/``zeta_final`` is the state after the last step. ``tasks`` holds one
     :class:`TaskRecord` per task. ``status`` is ``"ok"`` or says where the run stopped.
 
-    With actuators (``allocator=...``): ``u_command`` (K, n_actuators) the allocator's
-    commands, ``u_actual`` (K, n_actuators) what the lagged, clipped actuators delivered over
-    the step, ``allocation_residual`` (K, nv) ``A u_command - tau`` and ``tau_applied``
-    (K, nv) ``A u_actual``, the force the plant received; all ``None`` without.
+    With actuators (``allocator=...``): ``u_command`` (K, n_actuators) the commands sent to
+    the actuators (the allocation itself with the ``"hold"`` command stage), ``u_actual``
+    (K, n_actuators) what the lagged, clipped actuators delivered over the step,
+    ``allocation_residual`` (K, nv) ``A u - tau`` of the allocation ``u``, ``tau_applied``
+    (K, nv) ``A u_actual``, the force the plant received, and ``allocation_miss`` (K, r)
+    each task's acceleration miss ``|J_i M^-1 (A u - tau)|`` (native loop, or a Rust
+    controller in ``simulate``); all ``None`` without.
     """
 
     t: np.ndarray
@@ -95,6 +98,7 @@ class SimulationResult:
     u_actual: np.ndarray | None = None
     allocation_residual: np.ndarray | None = None
     tau_applied: np.ndarray | None = None
+    allocation_miss: np.ndarray | None = None
 
     def task(self, key) -> TaskRecord:
         """A task record by index or by name."""
@@ -235,7 +239,7 @@ class SimulationResult:
         )
 
 
-_ACTUATOR_ARRAYS = ("u_command", "u_actual", "allocation_residual", "tau_applied")
+_ACTUATOR_ARRAYS = ("u_command", "u_actual", "allocation_residual", "tau_applied", "allocation_miss")
 
 
 def _jsonable(x):
@@ -364,6 +368,9 @@ def simulate(
     control_dt=_UNSET,
     record=_UNSET,
     options: RunOptions | None = None,
+    faults=_UNSET,
+    tell_allocator=_UNSET,
+    command_stage=_UNSET,
 ) -> SimulationResult:
     """Simulate the closed loop for ``round(t_final / dt)`` integration steps.
 
@@ -388,6 +395,8 @@ def simulate(
     allocator : optional :class:`~uvms_osc.ThrusterAllocator` (on the controller's model):
         real actuators between the controller and the plant, with the plant's actuator lags
         and limits (step 4 of the module docstring). ``None`` applies ``tau`` directly.
+        With ``allocator.priority == "tasks"`` the controller must be the Rust one (its
+        output carries the task Jacobians and ``M^-1`` the allocation needs).
     control_dt : the control period, an integer multiple of ``dt`` (None: ``dt``). Steps 1-4
         run every ``control_dt`` (a GSTA integrator advances by ``control_dt``) and their
         ``tau`` (or thruster command) is held in between; the actuator lag and the plant
@@ -396,8 +405,20 @@ def simulate(
         integration step (the task numbers, ``tau`` and the command of a step between two
         updates are the last update's; the state and the actuators' output are the step's).
     options : a :class:`uvms_osc.RunOptions`; every keyword argument given above (``t_final``,
-        ``dt``, ``integrator``, ``current``, ``allocator``, ``control_dt``, ``record``)
+        ``dt``, ``integrator``, ``current``, ``allocator``, ``control_dt``, ``record``, ``faults``,
+        ``tell_allocator``, ``command_stage``)
         overrides its field (:func:`uvms_osc.options.resolve`).
+    faults : optional sequence of :class:`~uvms_osc.ThrusterFault` (needs an allocator): from
+        each fault's time the plant's thruster is dead, stuck or weak. Faults act on the
+        plant, so they are applied at every integration step (``dt``).
+    tell_allocator : whether the allocator solves within the faulted limits (True) or keeps
+        allocating to the nominal ones (False); the allocator learns of a fault at the first
+        control update at or after it.
+    command_stage : what is sent to the lagged actuators, one of
+        :data:`uvms_osc.actuators.COMMAND_STAGES` (``"hold"``: the allocation itself). It
+        runs at control updates; ``"lag_inverse"`` and ``"lag_allocate"`` invert the lag over
+        the hold interval ``control_dt`` (the command held for ``control_dt / dt`` steps of
+        the exact discrete lag).
     """
     opts = resolve(
         options,
@@ -408,10 +429,14 @@ def simulate(
         allocator=allocator,
         control_dt=control_dt,
         record=record,
+        faults=faults,
+        tell_allocator=tell_allocator,
+        command_stage=command_stage,
     )
     opts.check_controller(controller)
     dt, t_final, integrator = opts.dt, opts.t_final, opts.integrator
     current, allocator = opts.current, opts.allocator
+    faults, tell_allocator, command_stage = list(opts.faults), opts.tell_allocator, opts.command_stage
     every, control_period = opts.control_every, opts.control_period
     record_steps = opts.record == "step"
     tasks = list(controller.tasks if tasks is None else tasks)
@@ -437,15 +462,25 @@ def simulate(
     t_arr = np.arange(n_rows) * row_every * dt
 
     lag = None
+    if allocator is None and (faults or command_stage != "hold"):
+        raise ValueError("faults and command_stage need actuators (an allocator)")
     if allocator is not None:
-        from .actuators import ActuatorLag
+        from .actuators import COMMAND_STAGES, ActuatorLag
 
         na = int(allocator.n_actuators)
         if int(plant.n_actuators) != na:
             raise ValueError(f"allocator: has {na} actuators, the plant {plant.n_actuators}")
+        if command_stage not in COMMAND_STAGES:
+            raise ValueError(f"command_stage: expected one of {COMMAND_STAGES}, got {command_stage!r}")
         lag = ActuatorLag(plant, dt)
+        stage = _CommandStage(allocator, lag, faults, bool(tell_allocator), command_stage, dt, control_period)
+        with_levels = isinstance(controller, _core.TaskPriorityController)
+        if allocator.priority == "tasks" and not with_levels:
+            raise ValueError('allocator: priority="tasks" needs the Rust TaskPriorityController')
         U_CMD, U_ACT = np.empty((n_rows, na)), np.empty((n_rows, na))
         RES, TAU_APP = np.empty((n_rows, nv)), np.empty((n_rows, nv))
+        MISS = np.full((n_rows, len(tasks)), np.nan)
+        miss = MISS[0] if n_rows else None  # the last control update's misses (held rows repeat them)
 
     ref0 = [evaluate(r, 0.0) for r in refs]
     dims = [int(task.dim) for task in tasks]
@@ -523,6 +558,8 @@ def simulate(
     n_updates = 0  # control updates made so far
     for k in range(K):
         t = k * dt
+        if lag is not None:
+            stage.apply_faults(t)  # faults act on the plant: every integration step
         control = k % every == 0
         if not control:
             # between two control updates: tau (or the command) and the task rows are held
@@ -558,17 +595,28 @@ def simulate(
             ROWS[r] = recorded  # the state, tau and every task's numbers at the start of the step
             held = False
             if lag is not None and finite:
-                alloc = allocator.allocate(xi, tau)
+                if with_levels:
+                    f = out._factors
+                    alloc = stage.allocate(xi, tau, f.jacobians(), f.mass_inverse())
+                    miss = np.sqrt(alloc.level_costs[: len(tasks)])
+                else:
+                    alloc = stage.allocate(xi, tau, None, None)
                 held = saturated_allocation(alloc, tau)
+                command = stage.command(alloc.u)  # held until the next control update
+            held_tasks = held
+            if held and lag is not None and allocator.priority == "tasks":
+                # the prioritized allocation says which tasks it missed: hold only those
+                held_tasks = [task_missed(alloc, out._factors, i, tau) for i in range(len(tasks))]
             if need_bases:
                 bases = out.controllable_bases
                 weights = out.transition_weights if smooth else None
             if gsta_native_advance is not None:
-                gsta_native_advance(control_period, out._factors, held)
+                gsta_native_advance(control_period, out._factors, held_tasks)
             elif gsta is not None:
                 gsta.advance(control_period, bases, weights, out.ranks if held else None)
             for i, law in user_laws:
-                if held:  # anti-windup: the actuators could not deliver tau, hold the integrators
+                # anti-windup: the actuators could not deliver tau (to this task), hold the integrators
+                if held_tasks if isinstance(held_tasks, bool) else held_tasks[i]:
                     law.advance(control_period, bases[i], np.zeros(out.ranks[i]))
                 elif weights is None:
                     law.advance(control_period, bases[i])
@@ -588,15 +636,16 @@ def simulate(
             break
         tau_plant = tau
         if lag is not None:
-            u_actual = lag.update(alloc.u)
+            u_actual = lag.update(command)
             tau_plant = np.asarray(plant.actuation_matrix(xi), dtype=float) @ u_actual
             if recorded_here:
                 U_CMD[r - 1], U_ACT[r - 1], RES[r - 1], TAU_APP[r - 1] = (
-                    alloc.u,
+                    command,
                     u_actual,
                     alloc.residual,
                     tau_plant,
                 )
+                MISS[r - 1] = miss
         flow = None if current is None else np.array(current(t), dtype=float)
         if plant_step is not None:
             if flow is None:
@@ -618,6 +667,8 @@ def simulate(
     actuator_arrays = {}
     if lag is not None:
         actuator_arrays = dict(u_command=U_CMD, u_actual=U_ACT, allocation_residual=RES, tau_applied=TAU_APP)
+        if with_levels:
+            actuator_arrays["allocation_miss"] = MISS
     if r < n_rows:  # truncated run
         t_arr = t_arr[:r]
         actuator_arrays = {name: a[:r] for name, a in actuator_arrays.items()}
@@ -661,6 +712,9 @@ def simulate(
         if current is None
         else (current.native_spec() if hasattr(current, "native_spec") else repr(current)),
         allocator=allocator,
+        faults=faults,
+        tell_allocator=tell_allocator,
+        command_stage=command_stage,
     )
     return SimulationResult(
         t=t_arr,
@@ -676,10 +730,99 @@ def simulate(
     )
 
 
+class _CommandStage:
+    """The actuation part of a step in ``simulate``, as rust/sim/simulator.rs's ``Actuation``:
+    the faults (plant limits; the allocator's known limits if told), the allocation bounds
+    (the lag-reachable thrust with ``"lag_allocate"``), and the command sent to the lag."""
+
+    def __init__(self, allocator, lag, faults, tell, stage, dt, hold):
+        from .actuators import ActuatorLag
+
+        lower, upper = (np.asarray(x, dtype=float) for x in allocator.limits)
+        self.allocator, self.lag, self.faults, self.tell, self.stage, self.dt = (
+            allocator,
+            lag,
+            faults,
+            tell,
+            stage,
+            dt,
+        )
+        for i, f in enumerate(faults):
+            if not 0 <= f.thruster < int(allocator.model.n_thrusters):
+                raise ValueError(f"faults[{i}].thruster: {f.thruster} is not a thruster index")
+            lo, hi = lag.lower[f.thruster], lag.upper[f.thruster]
+            if f.kind == "stuck" and not lo <= f.value <= hi:
+                raise ValueError(
+                    f"faults[{i}].value: a stuck thrust must lie within the limits "
+                    f"[{lo}, {hi}], got {f.value}"
+                )
+        self.lower0, self.upper0 = lower, upper
+        self.plant_lower0, self.plant_upper0 = lag.lower.copy(), lag.upper.copy()
+        self.known = (lower.copy(), upper.copy())
+        # The controller's copy of the lag over the hold interval: the command is held for
+        # hold / dt steps of the exact discrete lag, whose gain over them is
+        # 1 - exp(-hold / T) (the one-step gain when hold == dt).
+        est = ActuatorLag(allocator.model, hold)
+        self.gain = est.gain
+        self.u_est = est.u.copy()
+        self.n_active = 0
+
+    def apply_faults(self, t):
+        """Faults whose time has come change the plant's limits (the lag's clip) and, if the
+        allocator is told, the limits it knows (read at the next allocation)."""
+        if self.faults:
+            from .actuators import faulted_limits
+
+            n_active = sum(t >= f.t - 1e-9 * self.dt for f in self.faults)
+            if n_active != self.n_active:
+                self.n_active = n_active
+                lo, hi, _ = faulted_limits(self.faults, t, self.dt, self.plant_lower0, self.plant_upper0)
+                self.lag.lower, self.lag.upper = lo, hi
+                if self.tell:
+                    self.known = (lo.copy(), hi.copy())
+
+    def allocate(self, xi, tau, jacobians, mass_inverse):
+        lo, hi = self.known
+        self.u_est = np.minimum(np.maximum(self.u_est, lo), hi)
+        if self.stage == "lag_allocate":
+            g, u = self.gain, self.u_est
+            rate = g < 1.0
+            blo = np.where(rate, np.maximum(u + g * (lo - u), lo), lo)
+            bhi = np.where(rate, np.minimum(u + g * (hi - u), hi), hi)
+        else:
+            blo, bhi = lo, hi
+        if jacobians is None:
+            return self.allocator.allocate(xi, tau, limits=(blo, bhi))
+        return self.allocator.allocate(
+            xi, tau, jacobians=jacobians, mass_inverse=mass_inverse, limits=(blo, bhi)
+        )
+
+    def command(self, u):
+        lo, hi = self.known
+        g, est = self.gain, self.u_est
+        if self.stage == "hold":
+            c = np.asarray(u, dtype=float)
+        else:
+            inv = est + (u - est) / g
+            c = np.where(g >= 1.0, u, np.minimum(np.maximum(inv, lo), hi))
+        nxt = np.where(g >= 1.0, c, est + g * (c - est))
+        self.u_est = np.minimum(np.maximum(nxt, lo), hi)
+        return c
+
+
 #: Relative size of the allocation residual above which a saturated allocation holds the
 #: task laws' integrators (``|A u - tau|_inf > SATURATION_TOL max(1, |tau|_inf)``): the one
 #: constant of the Rust core (``rust/sim/simulator.rs``), which the native loop uses too.
 SATURATION_TOL: float = _core.SATURATION_TOL
+
+
+def task_missed(alloc, factors, i, tau) -> bool:
+    """Task ``i``'s acceleration miss ``|J_i M^-1 (A u - tau)|`` exceeds
+    ``SATURATION_TOL max(1, |J_i M^-1 tau|)`` (rust/actuators/allocator.rs ``task_missed``):
+    a prioritized allocation holds the integrators of these tasks only."""
+    J = factors.jacobians()[i]
+    demand = float(np.linalg.norm(J @ (factors.mass_inverse() @ tau)))
+    return bool(alloc.level_costs[i] > SATURATION_TOL**2 * max(1.0, demand) ** 2)
 
 
 def saturated_allocation(alloc, tau) -> bool:

@@ -382,7 +382,10 @@ def _keys(d: Any, allowed: set, where: str) -> None:
 
 
 def _added_mass_value(value: Any, where: str) -> np.ndarray:
-    a = np.array(value, dtype=float) if not isinstance(value, (str, bytes)) else None
+    try:
+        a = np.array(value, dtype=float) if not isinstance(value, (str, bytes)) else None
+    except (TypeError, ValueError):  # ragged or not numbers: _np names the path
+        a = None
     if a is not None and a.shape == (6,):
         return np.diag(_np(value, (6,), where))
     return _np(value, (6, 6), where)
@@ -391,6 +394,8 @@ def _added_mass_value(value: Any, where: str) -> np.ndarray:
 def _load_sidecar(hydrodynamics: Any) -> tuple[dict, str]:
     if isinstance(hydrodynamics, Mapping):
         return dict(hydrodynamics), "hydrodynamics"
+    if not isinstance(hydrodynamics, (str, bytes, os.PathLike)):
+        raise TypeError(f"hydrodynamics: expected a path, a dict or None, got {type(hydrodynamics).__name__}")
     path = os.fspath(hydrodynamics)
     if sys.version_info >= (3, 11):
         import tomllib
@@ -399,8 +404,12 @@ def _load_sidecar(hydrodynamics: Any) -> tuple[dict, str]:
     try:
         with open(path, "rb") as fh:
             data = tomllib.load(fh)
+    except UnicodeDecodeError as e:
+        raise _fail(f"{os.path.basename(path)}: not valid UTF-8 (at byte {e.start})") from None
     except tomllib.TOMLDecodeError as e:
         raise _fail(f"{path}: not valid TOML ({e})") from None
+    except ValueError as e:  # open(): "embedded null byte"
+        raise ValueError(f"hydrodynamics: {e}") from None
     return data, os.path.basename(path)
 
 
@@ -1630,6 +1639,8 @@ def parse_urdf(
     for name in neutral:
         members = gazebo_members(name)
         m_gz = gazebo_com(name)[0]
+        if not (rho > 0.0 and math.isfinite(rho)):
+            raise _fail(f"link {name!r}: neutrally_buoyant needs a positive fluid_density, got {rho}")
         bodies[name].volume = m_gz / rho  # neutrally_buoyant: buoyancy = the Gazebo link's weight
         if len(members) > 1:
             warnings.append(
@@ -1936,8 +1947,12 @@ def read_urdf(
     if path.endswith(".xacro") or xacro_args is not None or packages is not None:
         text, notes = expand_xacro(path, xacro_args, packages)
     else:
-        with open(path, encoding="utf-8") as fh:
-            text = fh.read()
+        with open(path, "rb") as fh:
+            data = fh.read()
+        try:
+            text = data.decode("utf-8")
+        except UnicodeDecodeError as e:  # a bad document, not an I/O failure
+            raise _fail(f"{os.path.basename(path)}: not valid UTF-8 (at byte {e.start})") from None
     out = parse_urdf(
         text, hydrodynamics, base_link, source=os.path.basename(path), lock_zero_range=lock_zero_range
     )

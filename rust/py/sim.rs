@@ -5,6 +5,7 @@ use super::convert::{count_arg, native, to_pyerr, vec_arg};
 use super::current::{current_arg, current_dict};
 use super::model::PyModel;
 use super::py_modules;
+use crate::actuators::{CommandStage, FaultKind, ThrusterFault};
 use crate::algorithms::Integrator;
 use crate::sim::SimState;
 use numpy::ndarray::{Array1, Array2, Array3};
@@ -44,7 +45,10 @@ impl PySimulator {
     /// `control_dt` (a multiple of `dt`) is the control period, `record` "control" or "step";
     /// `options` a `uvms_osc.RunOptions`, under the keyword arguments given.
     #[new]
-    #[pyo3(signature = (plant, controller, task_laws, references, xi0, zeta0, t_final = None, dt = None, integrator = None, current = None, allocator = None, control_dt = None, record = None, options = None))]
+    /// `faults`: `uvms_osc.ThrusterFault`s on the plant's thrusters (`tell_allocator`: the
+    /// allocator solves within the faulted limits from each fault's time on). `command_stage`:
+    /// `"hold"`, `"lag_inverse"` or `"lag_allocate"` (`uvms_osc.actuators.COMMAND_STAGES`).
+    #[pyo3(signature = (plant, controller, task_laws, references, xi0, zeta0, t_final = None, dt = None, integrator = None, current = None, allocator = None, control_dt = None, record = None, options = None, faults = None, tell_allocator = None, command_stage = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -62,6 +66,9 @@ impl PySimulator {
         control_dt: Option<&Bound<'_, PyAny>>,
         record: Option<&Bound<'_, PyAny>>,
         options: Option<&Bound<'_, PyAny>>,
+        faults: Option<&Bound<'_, PyAny>>,
+        tell_allocator: Option<&Bound<'_, PyAny>>,
+        command_stage: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         // One record of the run settings: `options` with every keyword given layered over it.
         let given = PyDict::new(py);
@@ -73,6 +80,9 @@ impl PySimulator {
             ("allocator", allocator),
             ("control_dt", control_dt),
             ("record", record),
+            ("faults", faults),
+            ("tell_allocator", tell_allocator),
+            ("command_stage", command_stage),
         ] {
             if let Some(v) = v {
                 given.set_item(k, v)?;
@@ -88,8 +98,22 @@ impl PySimulator {
         let current_obj = opts.getattr("current")?;
         let current = current_arg(if current_obj.is_none() { None } else { Some(&current_obj) })?;
         let allocator_obj = opts.getattr("allocator")?;
-        let allocator: Option<Bound<'_, super::actuators::PyAllocator>> =
-            if allocator_obj.is_none() { None } else { Some(allocator_obj.downcast_into()?) };
+        let allocator: Option<Bound<'_, super::actuators::PyAllocator>> = if allocator_obj.is_none() {
+            None
+        } else {
+            let kind = allocator_obj.get_type().name()?.to_string();
+            Some(allocator_obj.downcast_into().map_err(|_| {
+                pyo3::exceptions::PyTypeError::new_err(format!(
+                    "allocator: expected a uvms_osc.ThrusterAllocator or None, got {kind}"
+                ))
+            })?)
+        };
+        let faults_obj = opts.getattr("faults")?;
+        let faults_py = if faults_obj.len()? > 0 { Some(faults_obj.clone()) } else { None };
+        let faults = fault_list(Some(&faults_obj))?;
+        let tell_allocator: bool = opts.getattr("tell_allocator")?.extract()?;
+        let stage: CommandStage =
+            opts.getattr("command_stage")?.extract::<String>()?.parse().map_err(to_pyerr)?;
         if !(dt.is_finite() && dt > 0.0) || !(t_final.is_finite() && t_final >= 0.0) {
             return Err(PyValueError::new_err("dt must be positive and t_final nonnegative, both finite"));
         }
@@ -143,6 +167,8 @@ impl PySimulator {
             }
             st = st.with_actuators(a.alloc.clone()).map_err(to_pyerr)?;
         }
+        st = st.with_faults(faults, tell_allocator).map_err(to_pyerr)?;
+        st = st.with_command_stage(stage).map_err(to_pyerr)?;
         let task_names = c
             .tasks
             .iter()
@@ -164,6 +190,11 @@ impl PySimulator {
         kw.set_item("simulator", "uvms_osc._core.Simulator")?;
         kw.set_item("current", current_dict(py, current.as_ref())?)?;
         kw.set_item("allocator", &allocator)?;
+        if let Some(f) = faults_py {
+            kw.set_item("faults", f)?;
+            kw.set_item("tell_allocator", tell_allocator)?;
+        }
+        kw.set_item("command_stage", stage.name())?;
         let meta = py_modules::run_metadata(py)?.call((), Some(&kw))?;
         Ok(PySimulator { state: Mutex::new(st), task_names, metadata: meta.unbind() })
     }
@@ -255,9 +286,45 @@ impl PySimulator {
             kw.set_item("u_actual", rows2(py, &r.u_actual, k, na))?;
             kw.set_item("allocation_residual", rows2(py, &r.residual, k, nv))?;
             kw.set_item("tau_applied", rows2(py, &r.tau_applied, k, nv))?;
+            kw.set_item("allocation_miss", rows2(py, &r.allocation_miss, k, st.ctrl.tasks.len()))?;
         }
         Ok(py_modules::simulation_result(py)?.call((), Some(&kw))?.unbind())
     }
+}
+
+/// `faults`: None or a sequence of objects with `thruster`, `t`, `kind` and `value`
+/// (`uvms_osc.ThrusterFault`).
+pub(crate) fn fault_list(faults: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<ThrusterFault>> {
+    let mut out = Vec::new();
+    let Some(fs) = faults.filter(|f| !f.is_none()) else { return Ok(out) };
+    for (i, f) in fs.try_iter()?.enumerate() {
+        let f = f?;
+        let get = |name: &str| {
+            f.getattr(name).map_err(|_| {
+                pyo3::exceptions::PyTypeError::new_err(format!(
+                    "faults[{i}]: expected a uvms_osc.ThrusterFault (no attribute {name:?})"
+                ))
+            })
+        };
+        let kind: String = get("kind")?.extract()?;
+        let kind = match kind.as_str() {
+            "dead" => FaultKind::Dead,
+            "stuck" => FaultKind::Stuck,
+            "weak" => FaultKind::Weak,
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "faults[{i}].kind: expected \"dead\", \"stuck\" or \"weak\", got {other:?}"
+                )))
+            }
+        };
+        out.push(ThrusterFault {
+            thruster: get("thruster")?.extract()?,
+            t: get("t")?.extract()?,
+            kind,
+            value: get("value")?.extract()?,
+        });
+    }
+    Ok(out)
 }
 
 /// Runs every simulator to the end of its horizon on `threads` rayon threads (all cores if

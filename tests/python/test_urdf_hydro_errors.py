@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import uvms_osc
-from uvms_osc import urdf
+from uvms_osc import reference, urdf
 
 # A 6x6 added mass with couplings (positive definite), row-major as UUV Simulator wants it.
 M_A_BASE = np.array(
@@ -320,6 +320,10 @@ def test_xacro_file_without_the_extra_names_the_pip_line(tmp_path, monkeypatch):
             r"thrusters\[0\]\.link: no link 'ghost'",
         ),
         ({"wind": 3}, r"hydrodynamics\.wind: unknown field"),
+        # found by the fuzzer (tests/python/fuzz): a ragged added mass reached numpy's own
+        # ValueError, which named no path
+        ({"links": {"arm": {"added_mass": [[1.0] * 6, [1.0]]}}}, r"links\.arm\.added_mass"),
+        ({"links": {"arm": {"added_mass": [1.0, [2.0, 3.0]]}}}, r"links\.arm\.added_mass"),
     ],
 )
 def test_bad_sidecar(side, match):
@@ -353,3 +357,49 @@ def test_base_link(tmp_path):
     xi = np.array([0, 0, 0, 1.0, 0, 0, 0, 0.4])
     assert a.mass_matrix(xi)[6, 6] == pytest.approx(b.mass_matrix(xi)[6, 6], abs=1e-14)
     assert np.linalg.eigvalsh(a.mass_matrix(xi)[:6, :6])[0] > 0
+
+
+@pytest.mark.parametrize("side", [3.0, 7, [1, 2], True], ids=["float", "int", "list", "bool"])
+def test_sidecar_of_the_wrong_type_names_the_argument(side):
+    """Found by the fuzzer (tests/python/fuzz): a sidecar that is neither a path, a dict nor
+    None reached os.fspath, whose TypeError did not name the argument."""
+    with pytest.raises(TypeError, match=r"^hydrodynamics: expected a path, a dict or None"):
+        urdf.parse_urdf(ARM, side)
+
+
+@pytest.mark.parametrize("backend", [uvms_osc.Model, reference.Model], ids=["rust", "reference"])
+def test_urdf_file_not_utf8_is_a_model_error(tmp_path, backend):
+    """Found by the fuzzer (tests/python/fuzz): a URDF file with bytes that are not UTF-8
+    raised UnicodeDecodeError; it is a bad document, a ModelError naming the file."""
+    path = tmp_path / "robot.urdf"
+    path.write_bytes(b'<robot name="r"><link name="\xff"/></robot>')
+    with pytest.raises(uvms_osc.ModelError, match=r"^robot\.urdf: not valid UTF-8"):
+        backend.from_urdf(path)
+
+
+@pytest.mark.parametrize("rho", ["0", "-1000"])
+def test_neutrally_buoyant_link_needs_a_positive_fluid_density(tmp_path, rho):
+    """Found by the fuzzer (tests/python/fuzz): a UUV block with fluid_density 0 and a
+    neutrally buoyant link divided by zero (ZeroDivisionError from volume = m / rho)."""
+    text = uuv_urdf().replace(
+        "<fluid_density>1028.0</fluid_density>", f"<fluid_density>{rho}</fluid_density>"
+    )
+    with pytest.raises(
+        uvms_osc.ModelError, match=r"^link 'fin': neutrally_buoyant needs a positive fluid_density"
+    ):
+        uvms_osc.Model.from_urdf(_write(tmp_path, text))
+
+
+def test_sidecar_path_with_a_null_byte_names_the_argument():
+    """Found by the fuzzer (tests/python/fuzz): open() refused the path with its own
+    ValueError "embedded null byte", which named no argument."""
+    with pytest.raises(ValueError, match=r"^hydrodynamics: .*null byte"):
+        urdf.parse_urdf(ARM, "side\x00car.toml")
+
+
+def test_sidecar_file_not_utf8_is_a_model_error(tmp_path):
+    """As the URDF file itself: a sidecar that is not UTF-8 is a bad document."""
+    path = tmp_path / "hydro.toml"
+    path.write_bytes(b"fluid_density = 1000.0\n# \xff\n")
+    with pytest.raises(uvms_osc.ModelError, match=r"^hydro\.toml: not valid UTF-8"):
+        urdf.parse_urdf(ARM, path)

@@ -163,6 +163,10 @@ def _loop(
     extra: dict[str, Any] = {}
     if allocator is not None:
         extra["allocator"] = allocator
+        if options.faults:  # thruster faults (RunOptions.faults), the allocator told or not
+            extra.update(faults=list(options.faults), tell_allocator=options.tell_allocator)
+        if options.command_stage != "hold":
+            extra["command_stage"] = options.command_stage
         extra.update(actuation or {})
     if options.current is not None:
         extra["current"] = options.current
@@ -463,6 +467,10 @@ def run(
             summary["animations"] = animations(spec, results, out, est_model)
     if verbose:
         print(format_summary(summary), flush=True)
+        if summary.get("actuated_comparison"):
+            from ..actuated_variants import format_table
+
+            print(format_table(summary["actuated_comparison"]), flush=True)
     return summary
 
 
@@ -498,6 +506,9 @@ def _summary(spec: StudySpec, results: dict, estimate, backend: str, actuators: 
     summary.update(spec.summary["notes"])
     if actuators:
         summary["actuators"] = _actuator_settings(spec, results)
+        if spec.run.faults:
+            summary["actuators"]["faults"] = [f.native_spec() for f in spec.run.faults]
+            summary["actuators"]["tell_allocator"] = bool(spec.run.tell_allocator)
     if smooth:
         summary["rank_transition"] = smooth
         summary["transition_widths"] = list(
@@ -515,6 +526,10 @@ def _summary(spec: StudySpec, results: dict, estimate, backend: str, actuators: 
             for law in spec.laws
             if law in results and f"{law}_hard" in results
         }
+    if actuators:
+        from ..actuated_variants import comparison_table
+
+        summary["actuated_comparison"] = comparison_table(summary["runs"])
     for law in spec.laws:  # the headline controllers, by their law names
         if law in summary["runs"]:
             summary[law] = summary["runs"][law]
@@ -571,7 +586,9 @@ def study_figures(spec: StudySpec, results: dict, out_dir: str, estimate=None) -
                 for run, res in results.items()
             }
     base = next((i for i, t in enumerate(spec.tasks) if t["kind"] in ("frame", "position") and i != k), 0)
-    return plotting.study_figures(
+    from ..actuated_variants import figures as actuated_figures
+
+    return actuated_figures(results, out_dir, base) + plotting.study_figures(
         results,
         out_dir,
         reach=fig["reach"],
@@ -633,3 +650,9 @@ def format_summary(summary: dict) -> str:
                     + (f"{t_drop:6.2f}" if t_drop is not None else "  none")
                 )
     return "\n".join(lines)
+
+
+# The actuated study's variants (prioritized allocation, lag-aware command stage).
+from ..actuated_variants import register_variants as _register_actuated_variants  # noqa: E402
+
+_register_actuated_variants()

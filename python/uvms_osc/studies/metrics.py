@@ -170,7 +170,16 @@ def actuator_summary(res) -> dict:
         "limits": {"thrust_N": [float(lower[0]), float(upper[0])] if nt else None},
         "limits_respected": within,
         "max_applied_tau_jump": max_tau_jump(res.tau_applied),
+        "task_miss": _task_miss(res),
+        "priority": meta.get("priority", "flat"),
+        "command_stage": meta.get("command_stage", "hold"),
     }
+
+
+def _task_miss(res):
+    from ..actuated_variants import task_miss_summary
+
+    return task_miss_summary(res)
 
 
 def task_infos(res) -> list[TaskInfo]:
