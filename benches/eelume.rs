@@ -22,6 +22,9 @@
 //! - `closed_loop_step_actuated`: `closed_loop_step` with the allocator and the thruster lag;
 //!   `closed_loop_step_actuated_prioritized`: with the prioritized allocation and the
 //!   lag-aware command stage (`lag_allocate`), the study's best variant
+//! - `step_euler`, `step_implicit`: one plant step `algorithms::step` (dt = 0.01 s) with
+//!   `Integrator::Euler` and `Integrator::Implicit` (the linearly implicit step)
+//! - `closed_loop_step_implicit`: `closed_loop_step` with the plant on `Integrator::Implicit`
 //!
 //! Run: `cargo bench --bench eelume -- --warm-up-time 1 --measurement-time 2`.
 #![allow(non_snake_case)]
@@ -37,7 +40,7 @@ use std::sync::Arc;
 use uvms_osc_core::actuators::{Allocator, CommandStage, Priority};
 use uvms_osc_core::algorithms::actuation_matrix;
 use uvms_osc_core::algorithms::{
-    crba, forward_dynamics, forward_kinematics, frame_jacobian, rnea, Integrator, Terms,
+    crba, forward_dynamics, forward_kinematics, frame_jacobian, rnea, step, Integrator, Terms,
 };
 use uvms_osc_core::control::eigen::symmetric_eigen;
 use uvms_osc_core::control::Projectors;
@@ -83,6 +86,17 @@ fn benches(c: &mut Criterion) {
             black_box(out[0])
         })
     });
+    for (name, method) in [("step_euler", Integrator::Euler), ("step_implicit", Integrator::Implicit)] {
+        let (mut x, mut z) = (xi.clone(), zeta.clone());
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                x.copy_from_slice(&xi);
+                z.copy_from_slice(&zeta);
+                step(&model, &mut d, &mut x, &mut z, black_box(&tau), 0.01, method).unwrap();
+                black_box(z[0])
+            })
+        });
+    }
     g.bench_function("frame_jacobian", |b| {
         b.iter(|| {
             forward_kinematics(&model, &mut d, black_box(&xi));
@@ -199,6 +213,16 @@ fn benches(c: &mut Criterion) {
         .with_command_stage(CommandStage::LagAllocate)
         .unwrap();
     g.bench_function("closed_loop_step_actuated_prioritized", |b| {
+        b.iter(|| {
+            if sim.done() {
+                assert!(sim.status.is_none(), "{:?}", sim.status);
+                sim.reset();
+            }
+            black_box(sim.step())
+        })
+    });
+    let mut sim = study_sim(plant.clone(), estimate.clone(), true, n_steps, Integrator::Implicit);
+    g.bench_function("closed_loop_step_implicit", |b| {
         b.iter(|| {
             if sim.done() {
                 assert!(sim.status.is_none(), "{:?}", sim.status);

@@ -10,6 +10,7 @@ from typing_extensions import Self
 
 from .actuators import Allocation
 from .control.output import CoreControlOutput
+from .options import RunOptions
 from .simulation import SimulationResult
 
 __all__ = [
@@ -25,6 +26,7 @@ __all__ = [
     "run_batch",
     "DEFAULT_RANK_THRESHOLD",
     "DEFAULT_TRANSITION_WIDTH",
+    "SATURATION_TOL",
     "__version__",
 ]
 
@@ -36,6 +38,9 @@ __version__: str
 DEFAULT_RANK_THRESHOLD: float
 #: The default width of the smooth rank transition's band, ``eps_i .. eps_i (1 + width)`` (1).
 DEFAULT_TRANSITION_WIDTH: float
+#: The relative allocation residual above which a saturated allocation holds the task laws'
+#: integrators (``uvms_osc.simulation.SATURATION_TOL``, the same number).
+SATURATION_TOL: float
 
 class ModelError(ValueError):
     """A model description that cannot be built; the message names the field path."""
@@ -100,6 +105,12 @@ class Model:
         """``C(theta, zeta) zeta``, rigid body plus added mass, (nv,), N and N m."""
     def damping_forces(self, xi: ArrayLike, zeta: ArrayLike) -> NDArray[np.float64]:
         """``D(theta, zeta) zeta``, linear, quadratic and crossflow damping, (nv,), N and N m."""
+    def damping_derivative(
+        self, xi: ArrayLike, zeta: ArrayLike, current: ArrayLike | None = None
+    ) -> NDArray[np.float64]:
+        """``H = d(D(theta, zeta) zeta)/d zeta``, (nv, nv), the damping's derivative on the
+        velocity relative to the ``current`` (3,) (still water if None); the implicit step's
+        linearisation (docs/design.md)."""
     def restoring_forces(self, xi: ArrayLike) -> NDArray[np.float64]:
         """``g(xi)``, gravity and buoyancy, (nv,), N and N m (base frame for the base)."""
     def bias_forces(
@@ -287,22 +298,30 @@ class Simulator:
         references: Sequence[Any],
         xi0: ArrayLike,
         zeta0: ArrayLike,
-        t_final: float,
-        dt: float,
-        integrator: str = "euler",
+        t_final: float | None = None,
+        dt: float | None = None,
+        integrator: str | None = None,
         current: ArrayLike | dict[str, Any] | Any | None = None,
         allocator: ThrusterAllocator | None = None,
+        control_dt: float | None = None,
+        record: str | None = None,
+        options: RunOptions | None = None,
         faults: Sequence[Any] | None = None,
-        tell_allocator: bool = True,
-        command_stage: str = "hold",
+        tell_allocator: bool | None = None,
+        command_stage: str | None = None,
     ) -> Self:
         """``current``: None, a constant velocity (3,), a dict ``{"kind": "constant" |
         "sinusoid", ...}`` or an object with ``native_spec()`` (``uvms_osc.currents``).
-        ``allocator``: real actuators between the controller and the plant. ``faults``:
-        ``uvms_osc.ThrusterFault``s (``tell_allocator``: the allocator knows them).
-        ``command_stage``: ``"hold"``, ``"lag_inverse"`` or ``"lag_allocate"``."""
+        ``allocator``: real actuators between the controller and the plant. ``control_dt``:
+        the control period (a multiple of ``dt``; None: ``dt``), ``record``: ``"control"``
+        (default) or ``"step"``. ``faults``: ``uvms_osc.ThrusterFault``s (``tell_allocator``:
+        the allocator knows them; default True). ``command_stage``: ``"hold"`` (default),
+        ``"lag_inverse"`` or ``"lag_allocate"``. ``options``: a ``uvms_osc.RunOptions``; every
+        keyword given (not None) overrides its field. Without ``options``, ``t_final`` and
+        ``dt`` are required; ``integrator`` defaults to ``"euler"``."""
     def step(self) -> bool:
-        """One closed-loop step of ``dt``; False once the run is over."""
+        """One integration step of ``dt`` (a control update first when one is due); False once
+        the run is over."""
     def run(self, n_steps: int | None = None) -> int:
         """Up to ``n_steps`` steps (all remaining if None), the GIL released; the steps taken."""
     def reset(self) -> None:

@@ -61,6 +61,8 @@ def run_metadata(
     simulator: str | None = None,
     current=None,
     allocator=None,
+    control_dt: float | None = None,
+    record: str = "control",
     faults=None,
     tell_allocator=True,
     command_stage="hold",
@@ -75,7 +77,8 @@ def run_metadata(
     ``package_version`` and ``git_commit``; ``actuators`` (:func:`actuator_metadata`)
     with an ``allocator`` (with its ``command_stage``, and ``faults`` and ``tell_allocator``
     when there are faults), and ``rank_transition`` / ``transition_widths`` when the
-    controller's transition is not the default ``"hard"``.
+    controller's transition is not the default ``"hard"``; ``control_dt`` when the control
+    period is not ``dt`` and ``record`` when it is not ``"control"``.
     """
     meta = {
         "dt": dt,
@@ -105,6 +108,10 @@ def run_metadata(
         meta["transition_widths"] = list(controller.transition_widths)
     meta["package_version"] = package_version()
     meta["git_commit"] = git_commit()
+    if control_dt is not None and control_dt != dt:
+        meta["control_dt"] = control_dt
+    if record != "control":
+        meta["record"] = record
     return meta
 
 

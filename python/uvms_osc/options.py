@@ -62,14 +62,18 @@ class RunOptions:
         Its ``priority`` (``"flat"`` or ``"tasks"``) is the allocation's.
     faults : tuple of uvms_osc.ThrusterFault
         Thruster faults on the plant (dead, stuck or weak from a time on); needs an allocator.
-        A sequence (or dicts of ``ThrusterFault`` fields) is converted to a tuple.
+        A sequence (or dicts of ``ThrusterFault`` fields) is converted to a tuple. They act
+        on the plant at every integration step (``dt``), between control updates too.
     tell_allocator : bool
         Whether the allocator solves within the faulted limits from each fault's time (True)
-        or keeps allocating to the nominal ones (False).
+        or keeps allocating to the nominal ones (False); with a control period it sees a
+        fault at the first control update at or after it.
     command_stage : str
         What is sent to the lagged actuators given the allocation,
         :data:`uvms_osc.actuators.COMMAND_STAGES`: ``"hold"`` (the allocation itself, the
-        default), ``"lag_inverse"`` or ``"lag_allocate"`` (lag-aware).
+        default), ``"lag_inverse"`` or ``"lag_allocate"`` (lag-aware). It runs at control
+        updates; the lag-aware stages invert the lag over the hold interval (the command
+        held for ``control_dt / dt`` steps of the exact discrete lag).
     rank_threshold : float, sequence of float, or None
         For a loop that builds its own controller (the study engine, a ``simulate_batch``
         dict): the eigenvalue threshold(s) ``eps_i`` of eq. (12), in the task's inverse

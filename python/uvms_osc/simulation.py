@@ -46,6 +46,7 @@ from . import _core, integrators
 from ._metadata import git_commit, package_version, run_metadata
 from ._native import mirrored
 from .control.laws import GSTA, PD, _GSTAStack, _PDStack
+from .options import _UNSET, RunOptions, resolve
 from .trajectories import evaluate
 
 __all__ = ["simulate", "SimulationResult", "TaskRecord", "package_version", "git_commit"]
@@ -359,19 +360,23 @@ def simulate(
     references,
     xi0,
     zeta0,
-    t_final,
-    dt,
-    integrator="euler",
+    t_final=_UNSET,
+    dt=_UNSET,
+    integrator=_UNSET,
     tasks=None,
     diagnostics=0,
     progress=None,
-    current=None,
-    allocator=None,
-    faults=None,
-    tell_allocator=True,
-    command_stage="hold",
+    current=_UNSET,
+    allocator=_UNSET,
+    *,
+    control_dt=_UNSET,
+    record=_UNSET,
+    options: RunOptions | None = None,
+    faults=_UNSET,
+    tell_allocator=_UNSET,
+    command_stage=_UNSET,
 ) -> SimulationResult:
-    """Simulate the closed loop for ``round(t_final / dt)`` steps.
+    """Simulate the closed loop for ``round(t_final / dt)`` integration steps.
 
     Parameters
     ----------
@@ -381,7 +386,8 @@ def simulate(
     references : one trajectory per task: a callable ``t -> reference`` or a constant
         reference value.
     xi0, zeta0 : initial state.
-    integrator : ``"euler"`` (the paper), ``"rk4"`` or ``"euler_exp"``.
+    integrator : ``"euler"`` (the paper), ``"rk4"``, ``"euler_exp"`` or ``"implicit"``
+        (linearly implicit in the damping, for stiff hydrodynamics; docs/design.md).
     tasks : the task objects (default ``controller.tasks``), used for errors and logs.
     diagnostics : if a positive integer ``k``, record the disturbance decomposition of
         eqs. (21)-(22) every ``k`` steps (:mod:`uvms_osc.diagnostics`).
@@ -395,17 +401,48 @@ def simulate(
         and limits (step 4 of the module docstring). ``None`` applies ``tau`` directly.
         With ``allocator.priority == "tasks"`` the controller must be the Rust one (its
         output carries the task Jacobians and ``M^-1`` the allocation needs).
+    control_dt : the control period, an integer multiple of ``dt`` (None: ``dt``). Steps 1-4
+        run every ``control_dt`` (a GSTA integrator advances by ``control_dt``) and their
+        ``tau`` (or thruster command) is held in between; the actuator lag and the plant
+        integrate every ``dt``.
+    record : ``"control"`` (default) one recorded row per control update, ``"step"`` one per
+        integration step (the task numbers, ``tau`` and the command of a step between two
+        updates are the last update's; the state and the actuators' output are the step's).
+    options : a :class:`uvms_osc.RunOptions`; every keyword argument given above (``t_final``,
+        ``dt``, ``integrator``, ``current``, ``allocator``, ``control_dt``, ``record``, ``faults``,
+        ``tell_allocator``, ``command_stage``)
+        overrides its field (:func:`uvms_osc.options.resolve`).
     faults : optional sequence of :class:`~uvms_osc.ThrusterFault` (needs an allocator): from
-        each fault's time the plant's thruster is dead, stuck or weak.
+        each fault's time the plant's thruster is dead, stuck or weak. Faults act on the
+        plant, so they are applied at every integration step (``dt``).
     tell_allocator : whether the allocator solves within the faulted limits (True) or keeps
-        allocating to the nominal ones (False).
+        allocating to the nominal ones (False); the allocator learns of a fault at the first
+        control update at or after it.
     command_stage : what is sent to the lagged actuators, one of
-        :data:`uvms_osc.actuators.COMMAND_STAGES` (``"hold"``: the allocation itself).
+        :data:`uvms_osc.actuators.COMMAND_STAGES` (``"hold"``: the allocation itself). It
+        runs at control updates; ``"lag_inverse"`` and ``"lag_allocate"`` invert the lag over
+        the hold interval ``control_dt`` (the command held for ``control_dt / dt`` steps of
+        the exact discrete lag).
     """
-    if integrator not in integrators.INTEGRATORS:
-        raise ValueError(f"integrator: expected one of {integrators.INTEGRATORS}, got {integrator!r}")
-    if not dt > 0.0 or not t_final >= 0.0:
-        raise ValueError("dt must be positive and t_final nonnegative")
+    opts = resolve(
+        options,
+        t_final=t_final,
+        dt=dt,
+        integrator=integrator,
+        current=current,
+        allocator=allocator,
+        control_dt=control_dt,
+        record=record,
+        faults=faults,
+        tell_allocator=tell_allocator,
+        command_stage=command_stage,
+    )
+    opts.check_controller(controller)
+    dt, t_final, integrator = opts.dt, opts.t_final, opts.integrator
+    current, allocator = opts.current, opts.allocator
+    faults, tell_allocator, command_stage = list(opts.faults), opts.tell_allocator, opts.command_stage
+    every, control_period = opts.control_every, opts.control_period
+    record_steps = opts.record == "step"
     tasks = list(controller.tasks if tasks is None else tasks)
     model = getattr(controller, "model", None)
     if model is None:
@@ -424,10 +461,11 @@ def simulate(
     zeta = np.array(zeta0, dtype=float)
     nq, nv = xi.size, zeta.size
     K = int(round(t_final / dt))
-    t_arr = np.arange(K) * dt
+    n_rows = K if record_steps else -(-K // every)  # rows recorded over the horizon
+    row_every = 1 if record_steps else every
+    t_arr = np.arange(n_rows) * row_every * dt
 
     lag = None
-    faults = list(faults or ())
     if allocator is None and (faults or command_stage != "hold"):
         raise ValueError("faults and command_stage need actuators (an allocator)")
     if allocator is not None:
@@ -439,20 +477,21 @@ def simulate(
         if command_stage not in COMMAND_STAGES:
             raise ValueError(f"command_stage: expected one of {COMMAND_STAGES}, got {command_stage!r}")
         lag = ActuatorLag(plant, dt)
-        stage = _CommandStage(allocator, lag, faults, bool(tell_allocator), command_stage, dt)
+        stage = _CommandStage(allocator, lag, faults, bool(tell_allocator), command_stage, dt, control_period)
         with_levels = isinstance(controller, _core.TaskPriorityController)
         if allocator.priority == "tasks" and not with_levels:
             raise ValueError('allocator: priority="tasks" needs the Rust TaskPriorityController')
-        U_CMD, U_ACT = np.empty((K, na)), np.empty((K, na))
-        RES, TAU_APP = np.empty((K, nv)), np.empty((K, nv))
-        MISS = np.full((K, len(tasks)), np.nan)
+        U_CMD, U_ACT = np.empty((n_rows, na)), np.empty((n_rows, na))
+        RES, TAU_APP = np.empty((n_rows, nv)), np.empty((n_rows, nv))
+        MISS = np.full((n_rows, len(tasks)), np.nan)
+        miss = MISS[0] if n_rows else None  # the last control update's misses (held rows repeat them)
 
     ref0 = [evaluate(r, 0.0) for r in refs]
     dims = [int(task.dim) for task in tasks]
     vdims = [np.asarray(task.reference_value(r0)).size for task, r0 in zip(tasks, ref0)]
     lay = _Layout(nq, nv, dims, vdims, laws)
     row = np.zeros(lay.width)  # the current step; row k of ROWS once complete
-    ROWS = np.empty((K, lay.recorded))
+    ROWS = np.empty((n_rows, lay.recorded))
     views = lay.views(row)
     ev = None
     native = [False] * len(tasks)
@@ -519,77 +558,98 @@ def simulate(
     smooth = getattr(controller, "rank_transition", "hard") == "smooth"
     status = "ok"
     k_done = 0
+    r = 0  # rows recorded so far
+    n_updates = 0  # control updates made so far
     for k in range(K):
         t = k * dt
-        if ev is not None:
-            ev.evaluate(t, xi, zeta)
-        for i in python_tasks:
-            task = tasks[i]
-            ref = evaluate(refs[i], t)
-            e_v[i][:] = task.error(model, xi, ref)
-            ed_v[i][:] = task.error_rate(model, xi, zeta, ref)
-            ff_v[i][:] = task.reference_acceleration(ref)
-            ref_v[i][:] = task.reference_value(ref)
-            val_v[i][:] = task.value(model, xi)
-        if gsta_command is not None:
-            gsta_command()
-        if pd_command is not None:
-            pd_command()
-        for i, law in user_laws:
-            acc_v[i][:] = law.command(t, e_v[i].copy(), ed_v[i].copy(), ff_v[i].copy())
-            if sig_v[i] is not None:
-                sig_v[i][:] = law.sigma
-                v_v[i][:] = law.v
-        accelerations = acc_v if shared else [a.copy() for a in acc_v]
-        out = controller.compute(xi, zeta, accelerations)
-        tau = np.asarray(out.tau, dtype=float)
-        finite = store(c_tau, nv, tau)
-        ranks = out.ranks
-        if not shared or ranks != ranks_in_row:  # the Rust controller's is a fresh list
-            rank_v[:] = ranks_in_row = ranks
-        ROWS[k] = recorded  # the state, tau and every task's numbers at the start of the step
-        held = False
-        if lag is not None and finite:
-            if with_levels:
-                f = out._factors
-                alloc = stage.allocate(t, xi, tau, f.jacobians(), f.mass_inverse())
-                MISS[k] = np.sqrt(alloc.level_costs[: len(tasks)])
-            else:
-                alloc = stage.allocate(t, xi, tau, None, None)
-            held = saturated_allocation(alloc, tau)
-        held_tasks: bool | list[bool] = held
-        if held and lag is not None and allocator.priority == "tasks":
-            # the prioritized allocation says which tasks it missed: hold only those
-            held_tasks = [task_missed(alloc, out._factors, i, tau) for i in range(len(tasks))]
-        if need_bases:
-            bases = out.controllable_bases
-            weights = out.transition_weights if smooth else None
-        if gsta_native_advance is not None:
-            gsta_native_advance(dt, out._factors, held_tasks)
-        elif gsta is not None:
-            gsta.advance(dt, bases, weights, out.ranks if held else None)
-        for i, law in user_laws:
-            # anti-windup: the actuators could not deliver tau (to this task), hold the integrators
-            if held_tasks if isinstance(held_tasks, bool) else held_tasks[i]:
-                law.advance(dt, bases[i], np.zeros(out.ranks[i]))
-            elif weights is None:
-                law.advance(dt, bases[i])
-            else:  # the frozen-integrator rule follows the smooth transition's weights
-                law.advance(dt, bases[i], weights[i])
-        if diagnostics and k % int(diagnostics) == 0:
-            diag_steps.append(k)
-            acc = [a.copy() for a in acc_v]
-            diag_rows.append(decompose(plant, controller, xi, zeta, acc, output=out, tasks=tasks))
+        if lag is not None:
+            stage.apply_faults(t)  # faults act on the plant: every integration step
+        control = k % every == 0
+        if not control:
+            # between two control updates: tau (or the command) and the task rows are held
+            if record_steps:
+                ROWS[r] = recorded
+        else:
+            if ev is not None:
+                ev.evaluate(t, xi, zeta)
+            for i in python_tasks:
+                task = tasks[i]
+                ref = evaluate(refs[i], t)
+                e_v[i][:] = task.error(model, xi, ref)
+                ed_v[i][:] = task.error_rate(model, xi, zeta, ref)
+                ff_v[i][:] = task.reference_acceleration(ref)
+                ref_v[i][:] = task.reference_value(ref)
+                val_v[i][:] = task.value(model, xi)
+            if gsta_command is not None:
+                gsta_command()
+            if pd_command is not None:
+                pd_command()
+            for i, law in user_laws:
+                acc_v[i][:] = law.command(t, e_v[i].copy(), ed_v[i].copy(), ff_v[i].copy())
+                if sig_v[i] is not None:
+                    sig_v[i][:] = law.sigma
+                    v_v[i][:] = law.v
+            accelerations = acc_v if shared else [a.copy() for a in acc_v]
+            out = controller.compute(xi, zeta, accelerations)
+            tau = np.asarray(out.tau, dtype=float)
+            finite = store(c_tau, nv, tau)
+            ranks = out.ranks
+            if not shared or ranks != ranks_in_row:  # the Rust controller's is a fresh list
+                rank_v[:] = ranks_in_row = ranks
+            ROWS[r] = recorded  # the state, tau and every task's numbers at the start of the step
+            held = False
+            if lag is not None and finite:
+                if with_levels:
+                    f = out._factors
+                    alloc = stage.allocate(xi, tau, f.jacobians(), f.mass_inverse())
+                    miss = np.sqrt(alloc.level_costs[: len(tasks)])
+                else:
+                    alloc = stage.allocate(xi, tau, None, None)
+                held = saturated_allocation(alloc, tau)
+                command = stage.command(alloc.u)  # held until the next control update
+            held_tasks: bool | list[bool] = held
+            if held and lag is not None and allocator.priority == "tasks":
+                # the prioritized allocation says which tasks it missed: hold only those
+                held_tasks = [task_missed(alloc, out._factors, i, tau) for i in range(len(tasks))]
+            if need_bases:
+                bases = out.controllable_bases
+                weights = out.transition_weights if smooth else None
+            if gsta_native_advance is not None:
+                gsta_native_advance(control_period, out._factors, held_tasks)
+            elif gsta is not None:
+                gsta.advance(control_period, bases, weights, out.ranks if held else None)
+            for i, law in user_laws:
+                # anti-windup: the actuators could not deliver tau (to this task), hold the integrators
+                if held_tasks if isinstance(held_tasks, bool) else held_tasks[i]:
+                    law.advance(control_period, bases[i], np.zeros(out.ranks[i]))
+                elif weights is None:
+                    law.advance(control_period, bases[i])
+                else:  # the frozen-integrator rule follows the smooth transition's weights
+                    law.advance(control_period, bases[i], weights[i])
+            if diagnostics and n_updates % int(diagnostics) == 0:
+                diag_steps.append(k)
+                acc = [a.copy() for a in acc_v]
+                diag_rows.append(decompose(plant, controller, xi, zeta, acc, output=out, tasks=tasks))
+            n_updates += 1
+        recorded_here = control or record_steps
+        if recorded_here:
+            r += 1
         k_done = k + 1
-        if not finite:
+        if control and not finite:
             status = f"non-finite control force at t={t:.4f}"
             break
         tau_plant = tau
         if lag is not None:
-            command = stage.command(alloc.u)
             u_actual = lag.update(command)
             tau_plant = np.asarray(plant.actuation_matrix(xi), dtype=float) @ u_actual
-            U_CMD[k], U_ACT[k], RES[k], TAU_APP[k] = command, u_actual, alloc.residual, tau_plant
+            if recorded_here:
+                U_CMD[r - 1], U_ACT[r - 1], RES[r - 1], TAU_APP[r - 1] = (
+                    command,
+                    u_actual,
+                    alloc.residual,
+                    tau_plant,
+                )
+                MISS[r - 1] = miss
         flow = None if current is None else np.array(current(t), dtype=float)
         if plant_step is not None:
             if flow is None:
@@ -613,10 +673,10 @@ def simulate(
         actuator_arrays = dict(u_command=U_CMD, u_actual=U_ACT, allocation_residual=RES, tau_applied=TAU_APP)
         if with_levels:
             actuator_arrays["allocation_miss"] = MISS
-    if k_done < K:  # truncated run
-        t_arr = t_arr[:k_done]
-        actuator_arrays = {name: a[:k_done] for name, a in actuator_arrays.items()}
-    rows = ROWS[:k_done]
+    if r < n_rows:  # truncated run
+        t_arr = t_arr[:r]
+        actuator_arrays = {name: a[:r] for name, a in actuator_arrays.items()}
+    rows = ROWS[:r]
     XI, ZETA, TAU = (np.ascontiguousarray(rows[:, lay.field(name)]) for name in ("xi", "zeta", "tau"))
     recs = []
     for i, task in enumerate(tasks):
@@ -645,6 +705,8 @@ def simulate(
         dt=dt,
         t_final=t_final,
         integrator=integrator,
+        control_dt=control_period,
+        record=opts.record,
         plant_integration="plant.step" if plant_step is not None else "uvms_osc.integrators",
         laws=laws,
         tasks=tasks,
@@ -677,7 +739,7 @@ class _CommandStage:
     the faults (plant limits; the allocator's known limits if told), the allocation bounds
     (the lag-reachable thrust with ``"lag_allocate"``), and the command sent to the lag."""
 
-    def __init__(self, allocator, lag, faults, tell, stage, dt):
+    def __init__(self, allocator, lag, faults, tell, stage, dt, hold):
         from .actuators import ActuatorLag
 
         lower, upper = (np.asarray(x, dtype=float) for x in allocator.limits)
@@ -701,12 +763,17 @@ class _CommandStage:
         self.lower0, self.upper0 = lower, upper
         self.plant_lower0, self.plant_upper0 = lag.lower.copy(), lag.upper.copy()
         self.known = (lower.copy(), upper.copy())
-        est = ActuatorLag(allocator.model, dt)
+        # The controller's copy of the lag over the hold interval: the command is held for
+        # hold / dt steps of the exact discrete lag, whose gain over them is
+        # 1 - exp(-hold / T) (the one-step gain when hold == dt).
+        est = ActuatorLag(allocator.model, hold)
         self.gain = est.gain
         self.u_est = est.u.copy()
         self.n_active = 0
 
-    def allocate(self, t, xi, tau, jacobians, mass_inverse):
+    def apply_faults(self, t):
+        """Faults whose time has come change the plant's limits (the lag's clip) and, if the
+        allocator is told, the limits it knows (read at the next allocation)."""
         if self.faults:
             from .actuators import faulted_limits
 
@@ -717,6 +784,8 @@ class _CommandStage:
                 self.lag.lower, self.lag.upper = lo, hi
                 if self.tell:
                     self.known = (lo.copy(), hi.copy())
+
+    def allocate(self, xi, tau, jacobians, mass_inverse):
         lo, hi = self.known
         self.u_est = np.minimum(np.maximum(self.u_est, lo), hi)
         if self.stage == "lag_allocate":
@@ -746,8 +815,9 @@ class _CommandStage:
 
 
 #: Relative size of the allocation residual above which a saturated allocation holds the
-#: task laws' integrators (``|A u - tau|_inf > SATURATION_TOL max(1, |tau|_inf)``).
-SATURATION_TOL = 1e-3
+#: task laws' integrators (``|A u - tau|_inf > SATURATION_TOL max(1, |tau|_inf)``): the one
+#: constant of the Rust core (``rust/sim/simulator.rs``), which the native loop uses too.
+SATURATION_TOL: float = _core.SATURATION_TOL
 
 
 def task_missed(alloc, factors, i, tau) -> bool:

@@ -1,7 +1,7 @@
 //! Damping wrenches `D(nu) nu` of one link, at its origin in link axes (eelume.md, "Damping,
 //! per link"; api.md damping forms).
 use crate::error::{Error, Result};
-use crate::spatial::{Xform, V6};
+use crate::spatial::{Xform, M6, V6};
 use crate::spec::DampingSpec;
 
 /// A body rigidly attached to a link (api.md, `attached`): its damping at its own frame `F`,
@@ -30,6 +30,20 @@ pub fn attached_wrench(attached: &[Attached], nu: &V6) -> V6 {
         f += a.X_LF.force_to_parent(&a.damping.wrench(&v));
     }
     f
+}
+
+/// `sum_k X_k^T K_k(X_k nu) X_k`: the derivative of [`attached_wrench`] in `nu`, with
+/// `X_k` the 6 x 6 motion transform to the body's frame and `K_k` its damping's
+/// [`Damping::derivative`] (symmetric positive semidefinite, so the sum is too).
+pub fn attached_derivative(attached: &[Attached], nu: &V6) -> M6 {
+    let mut K = M6::zeros();
+    for a in attached {
+        let X = M6::from_fn(|r, c| {
+            a.X_LF.motion_to_child(&V6::from_fn(|i, _| if i == c { 1.0 } else { 0.0 }))[r]
+        });
+        K += X.transpose() * a.damping.derivative(&(X * nu)) * X;
+    }
+    K
 }
 
 #[derive(Clone, Debug)]
@@ -169,6 +183,77 @@ impl Damping {
             }
         }
     }
+
+    /// `K = d(D(nu) nu)/d nu` (6 x 6, link axes), the derivative of [`Damping::wrench`] with
+    /// respect to the link body velocity, for the linearly implicit step (design.md,
+    /// "Integration"). Every form here is the gradient of a dissipation potential, so `K` is
+    /// symmetric positive semidefinite: `d(|x| x)/dx = 2 |x|`; the crossflow strip force
+    /// `c(x) u(x)`, `u = (v + x r, w - x q)`, `c = |u|`, has `d(c u)/du = c I + u u^T / c`
+    /// (taken as `c I = 0` where `c = 0`), carried by `B(x)^T (.) B(x)` on the same trapezoid
+    /// nodes and weights as the wrench; the linear part is its constant symmetric matrix.
+    pub fn derivative(&self, nu: &V6) -> M6 {
+        match self {
+            Damping::SlenderCylinder { k_u, k_p, k_c, segments, k_l, beta, gamma_r2, length } => {
+                let (u, v, w, p, q, r) = (nu[0], nu[1], nu[2], nu[3], nu[4], nu[5]);
+                let l = *length;
+                let n = *segments;
+                let h = l / n as f64;
+                // Weighted sums of G = c I + u u^T / c (g11, g12, g22) and of x G, x^2 G over
+                // the nodes (a[p][.]: the sums weighted by x^p).
+                let mut a = [[0.0f64; 3]; 3];
+                for k in 0..=n {
+                    let x = k as f64 * h;
+                    let wt = if k == 0 || k == n { 0.5 * h } else { h };
+                    let (vy, vz) = (v + x * r, w - x * q);
+                    let c2 = vy * vy + vz * vz;
+                    if !(c2 > 0.0) {
+                        continue;
+                    }
+                    let c = c2.sqrt();
+                    let wc = wt / c; // weight / c
+                    let g = [wc * (c2 + vy * vy), wc * (vy * vz), wc * (c2 + vz * vz)];
+                    let (wx, wxx) = (x, x * x);
+                    for j in 0..3 {
+                        a[0][j] += g[j];
+                        a[1][j] += wx * g[j];
+                        a[2][j] += wxx * g[j];
+                    }
+                }
+                let [a0, a1, a2] = a.map(|t| t.map(|x| k_c * x));
+                let mut K = M6::zeros();
+                // Indices (1, 2, 4, 5) = (v, w, q, r); B = [[1, 0, 0, x], [0, 1, -x, 0]].
+                let put = |K: &mut M6, i: usize, j: usize, x: f64| {
+                    K[(i, j)] += x;
+                    if i != j {
+                        K[(j, i)] += x;
+                    }
+                };
+                put(&mut K, 1, 1, a0[0]);
+                put(&mut K, 1, 2, a0[1]);
+                put(&mut K, 2, 2, a0[2]);
+                put(&mut K, 1, 4, -a1[1]);
+                put(&mut K, 1, 5, a1[0]);
+                put(&mut K, 2, 4, -a1[2]);
+                put(&mut K, 2, 5, a1[1]);
+                put(&mut K, 4, 4, a2[2]);
+                put(&mut K, 4, 5, -a2[1]);
+                put(&mut K, 5, 5, a2[0]);
+                // Surge and roll (quadratic plus linear), then the linear sway/heave block.
+                K[(0, 0)] += 2.0 * k_u * u.abs() + k_l * beta;
+                K[(3, 3)] += 2.0 * k_p * p.abs() + k_l * gamma_r2;
+                put(&mut K, 1, 1, *k_l);
+                put(&mut K, 2, 2, *k_l);
+                put(&mut K, 1, 5, 0.5 * k_l * l);
+                put(&mut K, 2, 4, -0.5 * k_l * l);
+                put(&mut K, 4, 4, k_l * l * l / 3.0);
+                put(&mut K, 5, 5, k_l * l * l / 3.0);
+                K
+            }
+            Damping::Diagonal { linear, quadratic } => {
+                M6::from_diagonal(&V6::from_fn(|i, _| linear[i] + 2.0 * quadratic[i] * nu[i].abs()))
+            }
+        }
+    }
 }
 
 #[cfg(test)]
@@ -191,6 +276,53 @@ mod tests {
             out[3] += s * x * vy;
         }
         out.map(|x| k_c * x)
+    }
+
+    /// `derivative` against central differences of `wrench`, both forms, at velocities
+    /// where every strip speed is nonzero (the wrench is smooth there).
+    #[test]
+    fn derivative_is_the_jacobian_of_the_wrench() {
+        let forms = [
+            DampingSpec::SlenderCylinder {
+                radius: 0.1,
+                length: 0.7,
+                c_d1: 0.2,
+                c_d4: 0.3,
+                c_dc: 1.1,
+                c_dl: 0.05,
+                beta: 0.4,
+                gamma: 0.6,
+                segments: 10,
+            },
+            DampingSpec::Diagonal {
+                linear: [1.0, 2.0, 3.0, 0.1, 0.2, 0.3],
+                quadratic: [4.0, 5.0, 6.0, 0.4, 0.5, 0.6],
+            },
+        ];
+        for spec in &forms {
+            let d = Damping::new(spec, 1025.0, "links[1].damping").unwrap();
+            for nu in [V6::new(0.3, -0.2, 0.4, 0.1, 0.5, -0.6), V6::new(-1.0, 0.35, 0.1, -0.2, 0.05, -1.0)] {
+                let K = d.derivative(&nu);
+                let h = 1e-6;
+                for j in 0..6 {
+                    let mut p = nu;
+                    let mut m = nu;
+                    p[j] += h;
+                    m[j] -= h;
+                    let col = (d.wrench(&p) - d.wrench(&m)) / (2.0 * h);
+                    for i in 0..6 {
+                        let scale = K.amax().max(1.0);
+                        assert!(
+                            (K[(i, j)] - col[i]).abs() <= 1e-6 * scale,
+                            "K[{i},{j}] = {} vs {}",
+                            K[(i, j)],
+                            col[i]
+                        );
+                    }
+                }
+                assert!((K - K.transpose()).amax() <= 1e-15 * K.amax());
+            }
+        }
     }
 
     #[test]

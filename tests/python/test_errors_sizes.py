@@ -108,6 +108,7 @@ TABLE = {
     "Model.mass_matrix": (_model_call("mass_matrix", "xi"), {"xi": NQ}),
     "Model.coriolis_forces": (_model_call("coriolis_forces", "xi", "zeta"), {"xi": NQ, "zeta": NV}),
     "Model.damping_forces": (_model_call("damping_forces", "xi", "zeta"), {"xi": NQ, "zeta": NV}),
+    "Model.damping_derivative": (_model_call("damping_derivative", "xi", "zeta"), {"xi": NQ, "zeta": NV}),
     "Model.restoring_forces": (_model_call("restoring_forces", "xi"), {"xi": NQ}),
     "Model.bias_forces": (_model_call("bias_forces", "xi", "zeta"), {"xi": NQ, "zeta": NV}),
     "Model.forward_dynamics": (

@@ -14,7 +14,7 @@ use std::sync::{Arc, Mutex};
 use uvms_osc_core::actuators::{ActuatorLag, Allocator, CommandStage, FaultKind, Priority, ThrusterFault};
 use uvms_osc_core::algorithms::{
     crba, factor_mass_matrix, forward_dynamics, forward_dynamics_in, forward_kinematics, forward_velocity,
-    frame_bias_acceleration, frame_jacobian, rnea, step, Integrator, Terms,
+    frame_bias_acceleration, frame_jacobian, rnea, step, step_in, Integrator, Terms,
 };
 use uvms_osc_core::control::{Projectors, RankTransition};
 use uvms_osc_core::hydro::current::{Current, Flow};
@@ -222,11 +222,21 @@ fn hot_path_does_not_allocate() {
         ("algorithms::step (Euler)", Integrator::Euler),
         ("algorithms::step (RK4)", Integrator::Rk4),
         ("algorithms::step (EulerExp)", Integrator::EulerExp),
+        ("algorithms::step (Implicit)", Integrator::Implicit),
     ] {
         let (mut x, mut z) = (xi.clone(), zeta.clone());
         report
             .push((name, allocations(|| step(&plant, &mut pd, &mut x, &mut z, &tau, 0.01, method).unwrap())));
     }
+
+    let flow = Current::Constant { velocity: nalgebra::Vector3::new(0.2, 0.1, 0.0) }.at(0.0);
+    let (mut x, mut z) = (xi.clone(), zeta.clone());
+    report.push((
+        "algorithms::step_in (Implicit, current)",
+        allocations(|| {
+            step_in(&plant, &mut pd, &mut x, &mut z, &tau, 0.01, Integrator::Implicit, Some(&flow)).unwrap()
+        }),
+    ));
 
     let (plant, estimate) = (Arc::new(plant), Arc::new(model));
     for (name, gsta, method) in [
@@ -268,6 +278,34 @@ fn hot_path_does_not_allocate() {
         .unwrap();
     report.push((
         "sim::SimState::step (GSTA, prioritized, lag-aware, dead thruster)",
+        allocations(|| assert!(sim.step(), "{:?}", sim.status)),
+    ));
+    // A control period of 5 steps: 10 calls take control updates and held steps.
+    for (name, record_steps) in [
+        ("sim::SimState::step (GSTA, implicit, control_dt = 5 dt, actuators)", false),
+        ("sim::SimState::step (... record every step)", true),
+    ] {
+        let mut sim = study_sim(plant.clone(), estimate.clone(), true, 100, Integrator::Implicit)
+            .with_control(Some(0.05), record_steps)
+            .unwrap()
+            .with_actuators(Allocator::new(&estimate, None, 1e-6).unwrap())
+            .unwrap();
+        report.push((name, allocations(|| assert!(sim.step(), "{:?}", sim.status))));
+    }
+    // Both at once: a control period of 5 steps with the prioritized, lag-aware allocation and
+    // a thruster that dies between two control updates (t = 0.07 s, inside the measured calls;
+    // the told allocator sees it at the update of t = 0.1 s, the last measured call).
+    let mut sim = study_sim(plant.clone(), estimate.clone(), true, 100, Integrator::Implicit)
+        .with_control(Some(0.05), true)
+        .unwrap()
+        .with_actuators(Allocator::new(&estimate, None, 1e-6).unwrap().with_priority(Priority::Tasks))
+        .unwrap()
+        .with_faults(vec![ThrusterFault { thruster: 3, t: 0.07, kind: FaultKind::Dead, value: 0.0 }], true)
+        .unwrap()
+        .with_command_stage(CommandStage::LagAllocate)
+        .unwrap();
+    report.push((
+        "sim::SimState::step (control_dt = 5 dt, prioritized, lag-aware, fault between updates)",
         allocations(|| assert!(sim.step(), "{:?}", sim.status)),
     ));
 

@@ -219,13 +219,13 @@ def _error_status(exc: BaseException) -> str:
 
 
 def _row_of(run: dict, out: dict, b: int, info, rank_task) -> dict:
-    k = int(out["steps"][b])
+    k = int(out.get("rows", out["steps"])[b])  # recorded rows: one per control update
     row = {key: run[key] for key in ("scale", "case", "law", "seed")}
     row["status"] = out["status"][b]
     errors = [e[b, :k] for e in out["errors"]]
     ranks = [r[b, :k] for r in out["ranks"]]
     row.update(_metrics(out["t"][:k], errors, ranks, out["tau"][b, :k], info, rank_task))
-    row["steps"] = k
+    row["steps"] = int(out["steps"][b])
     row.update(run["factors"])
     return row
 
@@ -314,6 +314,8 @@ def run_chunk(context: dict, runs: list, threads: int | None = 1) -> tuple[list,
             if current is None:
                 current = options.current
             kw = {} if current is None else {"current": current}
+            if options.control_dt is not None:  # the study's control period and recording
+                kw.update(control_dt=options.control_dt, record=options.record)
             sim = Simulator(
                 plant,
                 controller,
