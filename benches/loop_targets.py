@@ -9,6 +9,9 @@ each tracking RMS of the summaries.
     PYTHONPATH=python python benches/loop_targets.py stability    # largest stable dt each
     PYTHONPATH=python python benches/loop_targets.py throughput   # sim s per wall s
 
+``--jaw-threshold 0.4`` runs them with the jaw-tip rank threshold for a 100 Hz loop
+(docs/bluerov2_alpha.md, "At 100 Hz"); the default is the study file's (0.1, tuned at 500 Hz).
+
 Nothing here is a test: it prints numbers (wall times are the host's, shared or not).
 """
 
@@ -23,6 +26,8 @@ from uvms_osc import studies
 
 CONTROL_DT = 0.01
 RUNS = ("pd", "gsta", "pd_perfect", "gsta_perfect")
+#: run-option overrides every run gets (``--jaw-threshold`` sets ``rank_threshold``)
+EXTRA: dict = {}
 
 
 def run_study(run: dict, runs=RUNS) -> tuple[dict, dict]:
@@ -41,7 +46,7 @@ def run_study(run: dict, runs=RUNS) -> tuple[dict, dict]:
 
 
 def _opts(dt, integrator, t_final):
-    return {"dt": dt, "t_final": t_final, "integrator": integrator, "control_dt": CONTROL_DT}
+    return {"dt": dt, "t_final": t_final, "integrator": integrator, "control_dt": CONTROL_DT, **EXTRA}
 
 
 def rms_leaves(d, path=""):
@@ -143,7 +148,10 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("what", choices=("targets", "stability", "throughput"))
     p.add_argument("--t-final", type=float, default=50.0)
+    p.add_argument("--jaw-threshold", type=float, default=None, help="the jaw-tip task's rank threshold")
     a = p.parse_args(argv)
+    if a.jaw_threshold is not None:
+        EXTRA["rank_threshold"] = [5e-3, a.jaw_threshold, 5e-3]
     out = {"targets": targets, "stability": stability, "throughput": throughput}[a.what](a.t_final)
     print(json.dumps(out, indent=2, default=lambda x: float(x) if isinstance(x, np.floating) else str(x)))
 
