@@ -8,6 +8,7 @@ each tracking RMS of the summaries.
     PYTHONPATH=python python benches/loop_targets.py targets      # the 2 % targets
     PYTHONPATH=python python benches/loop_targets.py stability    # largest stable dt each
     PYTHONPATH=python python benches/loop_targets.py throughput   # sim s per wall s
+    PYTHONPATH=python python benches/loop_targets.py rosenbrock2  # the reference's ROS2 step
 
 ``--jaw-threshold 0.4`` runs them with the jaw-tip rank threshold for a 100 Hz loop
 (docs/bluerov2_alpha.md, "At 100 Hz"); the default is the study file's (0.1, tuned at 500 Hz).
@@ -144,15 +145,67 @@ def throughput(t_final: float) -> dict:
     return report
 
 
+class _SteppedBy:
+    """A plant whose ``step`` is ``method(model, xi, zeta, tau, dt, current)`` whatever the
+    integrator name (the Python loop calls it; everything else is the model's)."""
+
+    def __init__(self, model, method):
+        self._model, self._method = model, method
+
+    def __getattr__(self, name):
+        return getattr(self._model, name)
+
+    def step(self, xi, zeta, tau, dt, integrator="euler", current=None):
+        return self._method(self._model, xi, zeta, tau, dt, current)
+
+
+def rosenbrock2(t_final: float) -> dict:
+    """The perturbed runs with the NumPy reference's second-order ROS2 step
+    (:func:`uvms_osc.reference.integrate.rosenbrock2_step`) on the Rust plant, through the
+    Python loop, against RK4 at 0.5 ms; ``implicit`` beside it, the same way."""
+    from uvms_osc.integrators import implicit_step
+    from uvms_osc.reference.integrate import rosenbrock2_step
+    from uvms_osc.studies import engine
+
+    runs = ("pd", "gsta")
+    ref, _ = run_study(_opts(0.0005, "rk4", t_final), runs)
+    spec = studies.load("bluerov2-alpha")
+    est, plant, _ = engine._models(spec, "rust")
+    report: dict = {"reference": "rk4 at dt = 0.5 ms, control_dt = 10 ms"}
+    for name, method, dt in (
+        ("rosenbrock2", rosenbrock2_step, 0.01),
+        ("rosenbrock2", rosenbrock2_step, 0.005),
+        ("implicit (Python step)", implicit_step, 0.01),
+    ):
+        summary = studies.run(
+            "bluerov2-alpha",
+            runs=list(runs),
+            figures=False,
+            verbose=False,
+            overrides={"run": _opts(dt, "implicit", t_final)},
+            diagnostics_every=0,
+            plant=_SteppedBy(plant, method),
+            estimate=est,
+        )
+        got = {r: summary["runs"][r] for r in runs}
+        report[f"{name} at dt = {dt * 1e3:g} ms"] = {
+            "status": {r: s["status"] for r, s in got.items()},
+            "per_run": {r: compare({r: got[r]}, {r: ref[r]}) for r in runs},
+            "worst": worst_leaves(got, {r: ref[r] for r in runs}, 3),
+        }
+    return report
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("what", choices=("targets", "stability", "throughput"))
+    p.add_argument("what", choices=("targets", "stability", "throughput", "rosenbrock2"))
     p.add_argument("--t-final", type=float, default=50.0)
     p.add_argument("--jaw-threshold", type=float, default=None, help="the jaw-tip task's rank threshold")
     a = p.parse_args(argv)
     if a.jaw_threshold is not None:
         EXTRA["rank_threshold"] = [5e-3, a.jaw_threshold, 5e-3]
-    out = {"targets": targets, "stability": stability, "throughput": throughput}[a.what](a.t_final)
+    what = {"targets": targets, "stability": stability, "throughput": throughput, "rosenbrock2": rosenbrock2}
+    out = what[a.what](a.t_final)
     print(json.dumps(out, indent=2, default=lambda x: float(x) if isinstance(x, np.floating) else str(x)))
 
 
