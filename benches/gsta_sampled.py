@@ -11,8 +11,9 @@ against the implicit discretisation of the super-twisting law (Acary & Brogliato
 Brogliato, Polyakov & Efimov 2020). That law is a prototype here, not part of the package.
 
 ``far-reach``: the perfect-model GSTA run at ``control_dt = 10 ms`` (implicit plant step at
-2 ms), one change at a time. It reports the jaw-tip rank flips after 30 s, the largest
-``|tau|``, the largest GSTA integrator ``|v|`` and the final jaw-tip error.
+2 ms), one change at a time (a law, a study setting, or a rank hysteresis in the
+controller). It reports the jaw-tip rank flips after 30 s, the largest ``|tau|``, the
+largest GSTA integrator ``|v|`` and the final jaw-tip error.
 
 Nothing here is a test: it prints numbers.
 """
@@ -79,6 +80,23 @@ class ReentryResetGSTA(GSTA):
             self.v = self.v - new @ (new.T @ self.v)
 
 
+class Hysteresis:
+    """A rank hysteresis from two Rust controllers: the jaw tip's radial direction is dropped
+    below ``lo``'s threshold and re-admitted only above ``hi``'s (by the last update's rank)."""
+
+    def __init__(self, lo, hi):
+        self.lo, self.hi, self.rank = lo, hi, None
+
+    def __getattr__(self, name):
+        return getattr(self.lo, name)
+
+    def compute(self, xi, zeta, accelerations):
+        c = self.lo if self.rank is None or self.rank >= 3 else self.hi
+        out = c.compute(xi, zeta, accelerations)
+        self.rank = out.ranks[1]
+        return out
+
+
 def double_integrator(law, h, t_final=5.0, x0=0.5, xd0=0.0, d=0.0):
     """``x'' = a + d`` with ``a`` held over each ``h``; the law's ``sigma`` of the last 2 s."""
     x, xd, sig = x0, xd0, []
@@ -129,6 +147,7 @@ def far_reach(run="gsta_perfect") -> dict:
         "B = 0 (no integrator)": ({}, {"gsta": {"end_effector": dict(ee, B=0.0)}}, None),
         "implicit super-twisting discretisation": ({}, None, ImplicitGSTA),
         "v reset on re-entry": ({}, None, ReentryResetGSTA),
+        "rank hysteresis: drop at 0.1, re-admit above 0.4": ({}, None, Hysteresis),
         "smooth transition, widths (1, 3, 1)": (
             {"rank_transition": "smooth", "transition_width": [1.0, 3.0, 1.0]},
             None,
@@ -149,13 +168,18 @@ def far_reach(run="gsta_perfect") -> dict:
             law, _ = engine.parse_run(spec, run)
             est, plant, _ = engine._models(spec, "rust")
             sc = build.scenario(spec, est)
-            laws = [
-                (ImplicitGSTA(0.01, **_gains(g)) if law_cls is ImplicitGSTA else law_cls(**_gains(g)))
-                if type(g) is GSTA
-                else g
-                for g in sc.laws(law)
-            ]
             controller = engine._controller("rust", est, sc.tasks, spec.run)
+            if law_cls is Hysteresis:
+                laws = sc.laws(law)
+                hi = spec.run.replace(rank_threshold=(5e-3, 0.4, 5e-3))
+                controller = Hysteresis(controller, engine._controller("rust", est, sc.tasks, hi))
+            else:
+                laws = [
+                    (ImplicitGSTA(0.01, **_gains(g)) if law_cls is ImplicitGSTA else law_cls(**_gains(g)))
+                    if type(g) is GSTA
+                    else g
+                    for g in sc.laws(law)
+                ]
             pl = est if run.endswith("_perfect") else plant
             res = simulate(
                 pl, controller, laws, sc.references, sc.xi0, sc.zeta0, options=spec.run, tasks=sc.tasks
