@@ -23,13 +23,14 @@ pub struct Data {
     pub M: DMatrix<f64>,
     /// Lower Cholesky factor of `M` (valid after `factor_mass_matrix`).
     pub L: DMatrix<f64>,
-    /// Integrator scratch: `6 (nq + nv)` numbers (RK4 stages and the trial state).
+    /// Integrator scratch: `6 (nq + nv) + nv^2` numbers (RK4 stages and the trial state; ROS2's
+    /// `M` and stages).
     pub integ: Vec<f64>,
     /// `K_i = d(D_i(nu_r) nu_r)/d nu_r` per link (6 x 6, link axes; zero without damping),
     /// then their composites (`damping_derivative`).
     pub Kd: Vec<M6>,
     /// `H = dD(zeta) zeta/d zeta = -dQ/dzeta`, nv x nv, the generalized damping derivative;
-    /// the implicit step overwrites it with its iteration matrix `M + h H`.
+    /// the `Rosenbrock2` step leaves the Cholesky factor of its `M + gamma h H` there.
     pub H: DMatrix<f64>,
 }
 
@@ -46,7 +47,7 @@ impl Data {
             Ic: vec![M6::zeros(); nb],
             M: DMatrix::zeros(nv, nv),
             L: DMatrix::zeros(nv, nv),
-            integ: vec![0.0; 6 * (model.nq + nv)],
+            integ: vec![0.0; 6 * (model.nq + nv) + nv * nv],
             Kd: vec![M6::zeros(); nb],
             H: DMatrix::zeros(nv, nv),
         }

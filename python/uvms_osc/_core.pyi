@@ -161,7 +161,8 @@ class Model:
         current: ArrayLike | None = None,
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """One step of ``dt`` seconds under constant ``tau`` (nv,): the new ``(xi, zeta)``.
-        ``integrator``: ``"euler"`` (the paper's ODE1), ``"euler_exp"`` or ``"rk4"``;
+        ``integrator``: ``"euler"`` (the paper's ODE1), ``"euler_exp"``, ``"rk4"``, ``"implicit"``
+        or ``"rosenbrock2"``;
         ``current`` as for :meth:`bias_forces`, held over the step."""
 
 @final

@@ -218,7 +218,7 @@ def _parser() -> argparse.ArgumentParser:
         "--end-effector", default=None, help="the frame to move (default: the deepest frame of the tree)"
     )
     n.add_argument("--base-link", default=None, help="the floating base, if not the URDF's root")
-    n.add_argument("--integrator", choices=("euler", "rk4", "euler_exp"), default="euler")
+    n.add_argument("--integrator", choices=INTEGRATORS, default="euler")
     n.add_argument("--name", default=None, help="the study's name (default: the URDF robot's)")
     n.add_argument("--out", required=True, help="the study file to write (study.toml)")
     _add_inspect(sub)

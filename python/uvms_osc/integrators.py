@@ -17,6 +17,11 @@ RK4's stages (slightly off the unit sphere) are well defined.
   derivative (on the velocity relative to the current), then the exponential-map update of
   ``euler_exp`` with the new velocity ``zeta+``. Needs ``mass_matrix``, ``bias_forces`` and
   ``damping_derivative`` of the model.
+- ``"rosenbrock2"``: ROS2 (Verwer et al. 1999), the second-order two-stage linearly implicit
+  (Rosenbrock-W) step, on the equations of motion in the exponential coordinates of the
+  step's start, with ``implicit``'s matrix ``M + gamma dt H`` (one factorization, two
+  solves); the configuration moves by ``implicit``'s exponential map. See
+  :func:`rosenbrock2_step` and design.md.
 
 ``xi_dot = [R_IB v; T_q(q) w; theta_dot]`` with ``T_q = 1/2 [-e^T; eta I + S(e)]`` (eq. 2).
 """
@@ -40,6 +45,8 @@ __all__ = [
     "rk4_step",
     "euler_exp_step",
     "implicit_step",
+    "rosenbrock2_step",
+    "ROS2_GAMMA",
     "step",
 ]
 
@@ -141,12 +148,71 @@ def euler_exp_step(
     return normalize_quaternion(xi_new), zeta + dt * zeta_dot
 
 
+#: ``gamma`` of ROS2 (Verwer, Spee, Blom & Hundsdorfer 1999), ``1 + 1/sqrt(2)``: L-stable.
+ROS2_GAMMA = 1.0 + 1.0 / np.sqrt(2.0)
+
+
+def _chart_rate(u_w: np.ndarray, zeta: np.ndarray) -> np.ndarray:
+    """``u_dot`` of the exponential coordinates ``u`` of :func:`_exp_map` (with ``dt = 1``).
+
+    ``xi(u) = (p0 + R0 u_p, q0 ⊗ exp(u_w / 2), theta0 + u_theta)`` moves with the body
+    velocity ``zeta`` when ``u_p' = Exp(u_w) v``, ``u_w' = J_r(u_w)^-1 w`` (``J_r`` the right
+    Jacobian of SO(3)) and ``u_theta' = theta_dot``; at ``u = 0`` this is ``zeta`` itself.
+    """
+    v, w = zeta[0:3], zeta[3:6]
+    th = float(np.linalg.norm(u_w))
+    if th < 1e-3:  # 1/th^2 - (1 + cos th) / (2 th sin th), by its series (error < 1e-17)
+        c = 1.0 / 12.0 + th * th / 720.0
+    else:
+        c = 1.0 / (th * th) - (1.0 + np.cos(th)) / (2.0 * th * np.sin(th))
+    uxw = np.cross(u_w, w)
+    out = np.array(zeta, dtype=float)
+    out[0:3] = quat.to_matrix(quat.exp(u_w)) @ v
+    out[3:6] = w + 0.5 * uxw + c * np.cross(u_w, uxw)
+    return out
+
+
+def rosenbrock2_step(
+    model: Any, xi: np.ndarray, zeta: np.ndarray, tau: ArrayLike, dt: float, current: Any = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """ROS2, the two-stage Rosenbrock-W method of order 2, with ``implicit``'s matrix.
+
+    The state is ``(u, zeta)``, ``u`` the exponential coordinates of the configuration at
+    the step's start (``xi = _exp_map(xi0, u, 1)``, ``u_dot`` from :func:`_chart_rate`), and
+    ``F = (u_dot, M^-1 (tau - n))``. With ``W = I - gamma h J``, ``J = [[0, I], [0, -M0^-1 H0]]``
+    (``M``, ``H`` at the start of the step, every other derivative dropped):
+    ``W k_1 = F(y0)``, ``W k_2 = F(y0 + h k_1) - 2 k_1``, ``y+ = y0 + h (3/2 k_1 + 1/2 k_2)``.
+    The ``zeta`` rows solve ``(M0 + gamma h H0) k = M0 b`` (one Cholesky, two solves), the
+    ``u`` rows are ``k_u = b_u + gamma h k_zeta``. Second order for any ``J``.
+    """
+    xi = normalize_quaternion(xi)
+    tau = np.asarray(tau, dtype=float)
+    kw = {} if current is None else {"current": current}
+    g = ROS2_GAMMA * dt
+    M = model.mass_matrix(xi)
+    n = model.bias_forces(xi, zeta, **kw)
+    H = model.damping_derivative(xi, zeta, **kw)
+    L = np.linalg.cholesky(M + g * H)
+
+    def solve(b: np.ndarray) -> np.ndarray:
+        return np.linalg.solve(L.T, np.linalg.solve(L, b))
+
+    k1z = solve(tau - n)
+    k1u = zeta + g * k1z
+    xi2, zeta2 = _exp_map(xi, k1u, dt), zeta + dt * k1z
+    f2z = _forward_dynamics(model, xi2, zeta2, tau, current)
+    k2z = solve(M @ (f2z - 2.0 * k1z))
+    k2u = _chart_rate(dt * k1u[3:6], zeta2) - 2.0 * k1u + g * k2z
+    return _exp_map(xi, 1.5 * k1u + 0.5 * k2u, dt), zeta + dt * (1.5 * k1z + 0.5 * k2z)
+
+
 #: integrator name -> step function ``(model, xi, zeta, tau, dt) -> (xi, zeta)``.
 METHODS: dict[str, Callable[..., tuple[np.ndarray, np.ndarray]]] = {
     "euler": euler_step,
     "rk4": rk4_step,
     "euler_exp": euler_exp_step,
     "implicit": implicit_step,
+    "rosenbrock2": rosenbrock2_step,
 }
 #: The integrator names, as the ``integrator=`` arguments accept them.
 INTEGRATORS = tuple(METHODS)

@@ -386,8 +386,9 @@ def simulate(
     references : one trajectory per task: a callable ``t -> reference`` or a constant
         reference value.
     xi0, zeta0 : initial state.
-    integrator : ``"euler"`` (the paper), ``"rk4"``, ``"euler_exp"`` or ``"implicit"``
-        (linearly implicit in the damping, for stiff hydrodynamics; docs/design.md).
+    integrator : ``"euler"`` (the paper), ``"rk4"``, ``"euler_exp"``, ``"implicit"``
+        (linearly implicit in the damping, for stiff hydrodynamics; docs/design.md) or
+        ``"rosenbrock2"`` (its second-order two-stage form).
     tasks : the task objects (default ``controller.tasks``), used for errors and logs.
     diagnostics : if a positive integer ``k``, record the disturbance decomposition of
         eqs. (21)-(22) every ``k`` steps (:mod:`uvms_osc.diagnostics`).

@@ -431,8 +431,8 @@ impl PyModel {
     }
 
     /// One integration step under constant `tau`: returns the new `(xi, zeta)`.
-    /// `integrator` is "euler" (the paper's ODE1), "euler_exp", "rk4" or "implicit"; `current` (as for
-    /// `bias_forces`) is held over the step.
+    /// `integrator` is "euler" (the paper's ODE1), "euler_exp", "rk4", "implicit" or "rosenbrock2";
+    /// `current` (as for `bias_forces`) is held over the step.
     #[pyo3(signature = (xi, zeta, tau, dt, integrator = "euler", current = None))]
     #[allow(clippy::too_many_arguments)]
     fn step<'py>(

@@ -1168,8 +1168,8 @@ class Model:
     ) -> tuple[np.ndarray, np.ndarray]:
         """One integration step of eq. (1) with ``tau`` held; returns the new ``(xi, zeta)``.
 
-        ``integrator`` is ``"euler"`` (ODE1, the paper's), ``"rk4"``, ``"euler_exp"`` or
-        ``"implicit"``;
+        ``integrator`` is ``"euler"`` (ODE1, the paper's), ``"rk4"``, ``"euler_exp"``,
+        ``"implicit"`` or ``"rosenbrock2"``;
         see ``uvms_osc.reference.integrate`` and design.md, "Integration". ``current`` (as
         for :meth:`bias_forces`) is held over the step.
         """
