@@ -71,6 +71,12 @@ def test_control_dt_equal_to_dt_is_the_loop_of_before(setup, kind):
     [
         {"control_dt": 0.01},
         {"control_dt": 0.01, "integrator": "implicit"},
+        {"control_dt": 0.01, "integrator": "rosenbrock2"},
+        {
+            "control_dt": 0.01,
+            "integrator": "rosenbrock2",
+            "current": {"kind": "constant", "velocity": [0.1, 0.05, 0.0]},
+        },
         {"control_dt": 0.006, "record": "step"},
         {"control_dt": 0.01, "current": {"kind": "constant", "velocity": [0.1, 0.05, 0.0]}},
     ],
@@ -147,10 +153,11 @@ def test_loops_equal_a_hand_written_hold_loop(setup, kind):
     np.testing.assert_array_equal(step.xi[::5], py.xi)
 
 
-def test_options_equal_the_keywords_and_keywords_override(setup):
+@pytest.mark.parametrize("integrator", ["implicit", "rosenbrock2"])
+def test_options_equal_the_keywords_and_keywords_override(setup, integrator):
     _, plant, sc, ctrl = setup
-    opts = RunOptions(dt=DT, t_final=T_FINAL, control_dt=0.01, integrator="implicit")
-    kw = dict(control_dt=0.01, integrator="implicit")
+    opts = RunOptions(dt=DT, t_final=T_FINAL, control_dt=0.01, integrator=integrator)
+    kw = dict(control_dt=0.01, integrator=integrator)
     args = (plant, ctrl, sc.laws("gsta"), sc.references, sc.xi0, sc.zeta0)
     a = simulate(*args, options=opts)
     b = simulate(*args, T_FINAL, DT, **kw)

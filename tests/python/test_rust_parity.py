@@ -22,7 +22,7 @@ from uvms_osc import _core, eelume
 from uvms_osc import reference as ref
 
 TOL = 1e-10
-INTEGRATORS = ("euler", "rk4", "euler_exp", "implicit")
+INTEGRATORS = ("euler", "rk4", "euler_exp", "implicit", "rosenbrock2")
 
 
 #: The one assert_close, at the parity scale: absolute up to magnitude 100, then relative.

@@ -223,6 +223,7 @@ fn hot_path_does_not_allocate() {
         ("algorithms::step (RK4)", Integrator::Rk4),
         ("algorithms::step (EulerExp)", Integrator::EulerExp),
         ("algorithms::step (Implicit)", Integrator::Implicit),
+        ("algorithms::step (Rosenbrock2)", Integrator::Rosenbrock2),
     ] {
         let (mut x, mut z) = (xi.clone(), zeta.clone());
         report
@@ -237,11 +238,20 @@ fn hot_path_does_not_allocate() {
             step_in(&plant, &mut pd, &mut x, &mut z, &tau, 0.01, Integrator::Implicit, Some(&flow)).unwrap()
         }),
     ));
+    let (mut x, mut z) = (xi.clone(), zeta.clone());
+    report.push((
+        "algorithms::step_in (Rosenbrock2, current)",
+        allocations(|| {
+            step_in(&plant, &mut pd, &mut x, &mut z, &tau, 0.01, Integrator::Rosenbrock2, Some(&flow))
+                .unwrap()
+        }),
+    ));
 
     let (plant, estimate) = (Arc::new(plant), Arc::new(model));
     for (name, gsta, method) in [
         ("sim::SimState::step (GSTA, Euler)", true, Integrator::Euler),
         ("sim::SimState::step (PD, RK4)", false, Integrator::Rk4),
+        ("sim::SimState::step (GSTA, Rosenbrock2)", true, Integrator::Rosenbrock2),
     ] {
         let mut sim = study_sim(plant.clone(), estimate.clone(), gsta, 100, method);
         report.push((name, allocations(|| assert!(sim.step(), "{:?}", sim.status))));
