@@ -22,9 +22,11 @@
 //! - `closed_loop_step_actuated`: `closed_loop_step` with the allocator and the thruster lag;
 //!   `closed_loop_step_actuated_prioritized`: with the prioritized allocation and the
 //!   lag-aware command stage (`lag_allocate`), the study's best variant
-//! - `step_euler`, `step_implicit`: one plant step `algorithms::step` (dt = 0.01 s) with
-//!   `Integrator::Euler` and `Integrator::Implicit` (the linearly implicit step)
-//! - `closed_loop_step_implicit`: `closed_loop_step` with the plant on `Integrator::Implicit`
+//! - `step_euler`, `step_implicit`, `step_rosenbrock2`: one plant step `algorithms::step`
+//!   (dt = 0.01 s) with `Integrator::Euler`, `Integrator::Implicit` (the linearly implicit
+//!   step) and `Integrator::Rosenbrock2` (its second-order two-stage form)
+//! - `closed_loop_step_implicit`, `closed_loop_step_rosenbrock2`: `closed_loop_step` with the
+//!   plant on `Integrator::Implicit` and `Integrator::Rosenbrock2`
 //!
 //! Run: `cargo bench --bench eelume -- --warm-up-time 1 --measurement-time 2`.
 #![allow(non_snake_case)]
@@ -86,7 +88,11 @@ fn benches(c: &mut Criterion) {
             black_box(out[0])
         })
     });
-    for (name, method) in [("step_euler", Integrator::Euler), ("step_implicit", Integrator::Implicit)] {
+    for (name, method) in [
+        ("step_euler", Integrator::Euler),
+        ("step_implicit", Integrator::Implicit),
+        ("step_rosenbrock2", Integrator::Rosenbrock2),
+    ] {
         let (mut x, mut z) = (xi.clone(), zeta.clone());
         g.bench_function(name, |b| {
             b.iter(|| {
@@ -221,16 +227,21 @@ fn benches(c: &mut Criterion) {
             black_box(sim.step())
         })
     });
-    let mut sim = study_sim(plant.clone(), estimate.clone(), true, n_steps, Integrator::Implicit);
-    g.bench_function("closed_loop_step_implicit", |b| {
-        b.iter(|| {
-            if sim.done() {
-                assert!(sim.status.is_none(), "{:?}", sim.status);
-                sim.reset();
-            }
-            black_box(sim.step())
-        })
-    });
+    for (name, method) in [
+        ("closed_loop_step_implicit", Integrator::Implicit),
+        ("closed_loop_step_rosenbrock2", Integrator::Rosenbrock2),
+    ] {
+        let mut sim = study_sim(plant.clone(), estimate.clone(), true, n_steps, method);
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                if sim.done() {
+                    assert!(sim.status.is_none(), "{:?}", sim.status);
+                    sim.reset();
+                }
+                black_box(sim.step())
+            })
+        });
+    }
     g.finish();
 }
 

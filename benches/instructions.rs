@@ -38,7 +38,8 @@ fn run_kernel(n: usize, f: &mut dyn FnMut()) {
 
 const IDS: &str = "mass_matrix bias_forces damping forward_dynamics frame_jacobian osc_torque \
                    osc_torque_projectors eigen_6x6 eigen_8x8 closed_loop_step \
-                   closed_loop_step_actuated step_euler step_implicit closed_loop_step_implicit";
+                   closed_loop_step_actuated step_euler step_implicit step_rosenbrock2 \
+                   closed_loop_step_implicit closed_loop_step_rosenbrock2";
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).filter(|a| a != "--bench").collect();
@@ -109,8 +110,12 @@ fn main() {
                 black_box(w[0]);
             })
         }
-        "step_euler" | "step_implicit" => {
-            let method = if id == "step_euler" { Integrator::Euler } else { Integrator::Implicit };
+        "step_euler" | "step_implicit" | "step_rosenbrock2" => {
+            let method = match id.as_str() {
+                "step_euler" => Integrator::Euler,
+                "step_implicit" => Integrator::Implicit,
+                _ => Integrator::Rosenbrock2,
+            };
             let (mut x, mut z) = (xi.clone(), zeta.clone());
             run_kernel(n, &mut || {
                 x.copy_from_slice(&xi);
@@ -119,10 +124,14 @@ fn main() {
                 black_box(z[0]);
             })
         }
-        "closed_loop_step" | "closed_loop_step_implicit" => {
+        "closed_loop_step" | "closed_loop_step_implicit" | "closed_loop_step_rosenbrock2" => {
             let plant = Arc::new(eelume_perturbed());
             let estimate = Arc::new(model.clone());
-            let method = if id == "closed_loop_step" { Integrator::Euler } else { Integrator::Implicit };
+            let method = match id.as_str() {
+                "closed_loop_step" => Integrator::Euler,
+                "closed_loop_step_implicit" => Integrator::Implicit,
+                _ => Integrator::Rosenbrock2,
+            };
             let mut sim = study_sim(plant, estimate, true, n.max(1), method);
             run_kernel(n, &mut || {
                 black_box(sim.step());

@@ -8,7 +8,7 @@ each tracking RMS of the summaries.
     PYTHONPATH=python python benches/loop_targets.py targets      # the 2 % targets
     PYTHONPATH=python python benches/loop_targets.py stability    # largest stable dt each
     PYTHONPATH=python python benches/loop_targets.py throughput   # sim s per wall s
-    PYTHONPATH=python python benches/loop_targets.py rosenbrock2  # the reference's ROS2 step
+    PYTHONPATH=python python benches/loop_targets.py rosenbrock2  # ROS2 natively and in Python
 
 ``--jaw-threshold 0.4`` runs them with the jaw-tip rank threshold for a 100 Hz loop
 (docs/bluerov2_alpha.md, "At 100 Hz"); the default is the study file's (0.1, tuned at 500 Hz).
@@ -98,6 +98,7 @@ def targets(t_final: float) -> dict:
     report = {"reference": "rk4 at dt = 0.5 ms, control_dt = 10 ms", "summaries": {"rk4 0.5 ms": ref}}
     for integrator, dt, runs in (
         ("implicit", 0.01, tuple(RUNS)),
+        ("rosenbrock2", 0.01, tuple(RUNS)),
         ("euler", 0.002, ("pd", "gsta")),
         ("euler", 0.001, ("pd", "gsta")),
         ("implicit", 0.005, tuple(RUNS)),
@@ -118,7 +119,7 @@ def stability(t_final: float) -> dict:
     """For each integrator, every dt (a divisor of the 10 ms control period) whose four runs
     all finish ok; the largest is the answer."""
     report = {}
-    for integrator in ("euler", "euler_exp", "rk4", "implicit"):
+    for integrator in ("euler", "euler_exp", "rk4", "implicit", "rosenbrock2"):
         ok = []
         for dt in (0.01, 0.005, 0.0025, 0.002, 0.001, 0.0005):
             got, _ = run_study(_opts(dt, integrator, t_final))
@@ -135,13 +136,14 @@ def throughput(t_final: float) -> dict:
     """Simulated seconds per wall second of the whole study (4 runs), side by side."""
     report = {}
     for _ in range(2):  # alternate twice, keep the best of each
-        for integrator, dt in (("implicit", 0.01), ("euler", 0.002)):
+        for integrator, dt in (("implicit", 0.01), ("rosenbrock2", 0.01), ("euler", 0.002)):
             _, wall = run_study(_opts(dt, integrator, t_final))
             key = f"{integrator} at dt = {dt * 1e3:g} ms"
             rate = len(wall) * t_final / sum(wall.values())
             report[key] = max(report.get(key, 0.0), rate)
     a, b = report["implicit at dt = 10 ms"], report["euler at dt = 2 ms"]
     report["ratio implicit / euler"] = a / b
+    report["ratio rosenbrock2 / euler"] = report["rosenbrock2 at dt = 10 ms"] / b
     return report
 
 
@@ -160,11 +162,10 @@ class _SteppedBy:
 
 
 def rosenbrock2(t_final: float) -> dict:
-    """The perturbed runs with the NumPy reference's second-order ROS2 step
-    (:func:`uvms_osc.reference.integrate.rosenbrock2_step`) on the Rust plant, through the
-    Python loop, against RK4 at 0.5 ms; ``implicit`` beside it, the same way."""
-    from uvms_osc.integrators import implicit_step
-    from uvms_osc.reference.integrate import rosenbrock2_step
+    """The perturbed runs with ``rosenbrock2``: natively, and with the NumPy reference's step
+    (:func:`uvms_osc.integrators.rosenbrock2_step`) on the Rust plant through the Python
+    loop (a check of the native integrator in the loop), against RK4 at 0.5 ms."""
+    from uvms_osc.integrators import rosenbrock2_step
     from uvms_osc.studies import engine
 
     runs = ("pd", "gsta")
@@ -172,23 +173,19 @@ def rosenbrock2(t_final: float) -> dict:
     spec = studies.load("bluerov2-alpha")
     est, plant, _ = engine._models(spec, "rust")
     report: dict = {"reference": "rk4 at dt = 0.5 ms, control_dt = 10 ms"}
-    for name, method, dt in (
-        ("rosenbrock2", rosenbrock2_step, 0.01),
-        ("rosenbrock2", rosenbrock2_step, 0.005),
-        ("implicit (Python step)", implicit_step, 0.01),
-    ):
+    for name, dt in (("native", 0.01), ("Python step", 0.01), ("native", 0.005)):
+        extra = {} if name == "native" else {"plant": _SteppedBy(plant, rosenbrock2_step), "estimate": est}
         summary = studies.run(
             "bluerov2-alpha",
             runs=list(runs),
             figures=False,
             verbose=False,
-            overrides={"run": _opts(dt, "implicit", t_final)},
+            overrides={"run": _opts(dt, "rosenbrock2", t_final)},
             diagnostics_every=0,
-            plant=_SteppedBy(plant, method),
-            estimate=est,
+            **extra,
         )
         got = {r: summary["runs"][r] for r in runs}
-        report[f"{name} at dt = {dt * 1e3:g} ms"] = {
+        report[f"rosenbrock2 ({name}) at dt = {dt * 1e3:g} ms"] = {
             "status": {r: s["status"] for r, s in got.items()},
             "per_run": {r: compare({r: got[r]}, {r: ref[r]}) for r in runs},
             "worst": worst_leaves(got, {r: ref[r] for r in runs}, 3),
