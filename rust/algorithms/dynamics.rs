@@ -285,7 +285,8 @@ pub fn configuration_rate(model: &Model, xi: &[f64], zeta: &[f64], out: &mut [f6
     out[4] = 0.5 * (eta * w1 - e3 * w2 + e2 * w3);
     out[5] = 0.5 * (e3 * w1 + eta * w2 - e1 * w3);
     out[6] = 0.5 * (-e2 * w1 + e1 * w2 + eta * w3);
-    out[7..7 + model.n_joints].copy_from_slice(&zeta[6..6 + model.n_joints]);
+    let n = model.n_joints;
+    out[Model::idx_q(0)..Model::idx_q(n)].copy_from_slice(&zeta[Model::idx_v(0)..Model::idx_v(n)]);
 }
 
 /// `1/2 zeta^T M zeta`, summed link by link as `1/2 V_i^T M_i V_i`.

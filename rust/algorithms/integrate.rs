@@ -61,7 +61,7 @@ fn exp_map_update(model: &Model, xi: &mut [f64], zeta: &[f64], dt: f64) {
     let q = quat_mul(&q0, &dq);
     xi[3..7].copy_from_slice(&q);
     for k in 0..model.n_joints {
-        xi[7 + k] += dt * zeta[6 + k];
+        xi[Model::idx_q(k)] += dt * zeta[Model::idx_v(k)];
     }
 }
 

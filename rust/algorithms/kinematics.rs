@@ -17,7 +17,7 @@ pub fn forward_kinematics(model: &Model, data: &mut Data, xi: &[f64]) {
     data.X_I[0] = base;
     for i in 1..model.n_links() {
         let link = &model.links[i];
-        let theta = xi[7 + i - 1];
+        let theta = xi[Model::idx_q(i - 1)];
         // Link frame = joint frame rotated by theta about the axis (api.md).
         let Xp = &data.X_I[link.parent];
         let (X, XI) = match link.joint {

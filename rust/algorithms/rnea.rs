@@ -111,7 +111,15 @@ pub fn rnea_in(
                 let Vr = V - link_current(R, fl);
                 if terms.coriolis {
                     f += crf(&V, &(link.rigid * V)) + crf(&Vr, &(link.added_mass * Vr));
-                    f -= inertial_wrench(link, R, &V, fl, model.fluid_density);
+                    f -= inertial_wrench(
+                        &link.added_mass,
+                        link.volume,
+                        &link.cob,
+                        R,
+                        &V,
+                        fl,
+                        model.fluid_density,
+                    );
                 }
                 if terms.damping {
                     if let Some(d) = &link.damping {
@@ -124,7 +132,7 @@ pub fn rnea_in(
             }
         }
         if terms.restoring {
-            f -= external_wrench(link, &data.X_I[i].R, &model.gravity);
+            f -= external_wrench(link.net_weight, &link.net_first_moment, &data.X_I[i].R, &model.gravity);
         }
         data.f[i] = f;
     }

@@ -25,8 +25,7 @@
 //! Checks: a neutrally buoyant body with `a_c != 0` and no damping follows the flow
 //! (`a = a_c`), a massless sphere accelerates at `3 a_c` (the classic bubble), and in a
 //! constant current a body at rest drifts up to `v_c` and never past it (tests).
-use crate::model::Link;
-use crate::spatial::{join, M3, V3, V6};
+use crate::spatial::{join, M3, M6, V3, V6};
 
 /// The current at one instant, inertial frame: velocity (m/s) and acceleration (m/s²).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -68,14 +67,25 @@ pub fn link_current(R_IL: &M3, flow: &Flow) -> V6 {
 
 /// `M_A V_c_dot + f_FK`: the wrench (link origin, link axes) that an accelerating or, seen
 /// from the rotating link, turning current exerts on the link's left-hand side with a minus
-/// sign (it drives the link). `V` is the link's body velocity, `rho` the fluid density.
+/// sign (it drives the link). `added_mass` is the link's `M_A`, `volume` its displaced
+/// volume `V_L` and `cob` its centre of buoyancy `r_b` (link axes); `V` is the link's body
+/// velocity, `rho` the fluid density.
 #[inline(always)]
-pub fn inertial_wrench(link: &Link, R_IL: &M3, V: &V6, flow: &Flow, rho: f64) -> V6 {
+#[allow(clippy::too_many_arguments)]
+pub fn inertial_wrench(
+    added_mass: &M6,
+    volume: f64,
+    cob: &V3,
+    R_IL: &M3,
+    V: &V6,
+    flow: &Flow,
+    rho: f64,
+) -> V6 {
     let RT = R_IL.transpose();
     let vc = RT * flow.v;
     let ac = RT * flow.a;
     let w = V3::new(V[3], V[4], V[5]);
     let vc_dot = join(&(ac - w.cross(&vc)), &V3::zeros());
-    let fk = ac * (rho * link.volume);
-    link.added_mass * vc_dot + join(&fk, &link.cob.cross(&fk))
+    let fk = ac * (rho * volume);
+    added_mass * vc_dot + join(&fk, &cob.cross(&fk))
 }
