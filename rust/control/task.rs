@@ -37,6 +37,19 @@ impl TaskKind {
         }
     }
 
+    /// The width of the task's value `x` and of its reference's desired value: `[p (3); q (4)]`
+    /// for a frame task, `p (3)` for a position task, `theta (n)` for the joint task, and an
+    /// external task's dimension. The one place this width is written: the simulator's
+    /// recording and `LoopEvaluator` take it from here.
+    pub fn value_dim(&self, model: &Model) -> usize {
+        match self {
+            TaskKind::Frame(_) => 7,
+            TaskKind::Position(_) => 3,
+            TaskKind::Joint => model.n_joints,
+            TaskKind::External(d) => *d,
+        }
+    }
+
     /// Where `J` can be nonzero: the Jacobian of a frame task is zero outside the columns of
     /// the base and the joints between its link and the base ([`frame_jacobian`] writes only
     /// those), the joint task is the selection `[0 I_n]`, an external task may fill any column.
@@ -51,7 +64,7 @@ impl TaskKind {
                 }
                 TaskColumns::Range(0..end)
             }
-            TaskKind::Joint => TaskColumns::Select(6),
+            TaskKind::Joint => TaskColumns::Select(Model::idx_v(0)),
             TaskKind::External(_) => TaskColumns::Range(0..model.nv),
         }
     }
@@ -83,7 +96,7 @@ impl TaskKind {
             TaskKind::Joint => {
                 Jt.fill(0.0);
                 for k in 0..model.n_joints {
-                    Jt[6 + k + nv * k] = 1.0;
+                    Jt[Model::idx_v(k) + nv * k] = 1.0;
                 }
                 Jdz.fill(0.0);
             }
@@ -108,7 +121,7 @@ impl TaskKind {
             }
             TaskKind::Joint => {
                 for k in 0..model.n_joints {
-                    out[k] = xi[7 + k] - reference[k];
+                    out[k] = xi[Model::idx_q(k)] - reference[k];
                 }
             }
             TaskKind::External(_) => {}
@@ -127,7 +140,9 @@ impl TaskKind {
                     out[3..7].copy_from_slice(&rot_to_quat(&X.R));
                 }
             }
-            TaskKind::Joint => out[..model.n_joints].copy_from_slice(&xi[7..7 + model.n_joints]),
+            TaskKind::Joint => {
+                out[..model.n_joints].copy_from_slice(&xi[Model::idx_q(0)..Model::idx_q(model.n_joints)])
+            }
             TaskKind::External(_) => {}
         }
     }

@@ -68,18 +68,6 @@ pub struct PyLoopEvaluator {
     scratch: Mutex<Scratch>,
 }
 
-/// The reference fits the task: pose references for frame and position tasks, a joint
-/// reference of the model's joint count for the joint task.
-fn fits(model: &Model, kind: &TaskKind, reference: &Reference) -> bool {
-    match (kind, reference) {
-        (TaskKind::Frame(_) | TaskKind::Position(_), Reference::MinJerk { .. } | Reference::Pose { .. }) => {
-            true
-        }
-        (TaskKind::Joint, Reference::Joint { theta, .. }) => theta.len() == model.n_joints,
-        _ => false,
-    }
-}
-
 #[pymethods]
 impl PyLoopEvaluator {
     /// `LoopEvaluator(model, tasks, references, row, columns)`: `columns[i]` is
@@ -119,16 +107,12 @@ impl PyLoopEvaluator {
                 continue;
             }
             let reference = super::native::reference(r, i)?;
-            if !fits(&model, &kind, &reference) {
+            if !kind.accepts(&model, &reference) {
                 flags.push(false);
                 continue;
             }
             let dim = kind.dim(&model);
-            let value_dim = match kind {
-                TaskKind::Frame(_) => 7,
-                TaskKind::Position(_) => 3,
-                _ => model.n_joints,
-            };
+            let value_dim = kind.value_dim(&model);
             let cols = columns[i];
             let widths = [value_dim, value_dim, dim, dim, dim];
             if cols.iter().zip(widths).any(|(&c, w)| c.checked_add(w).is_none_or(|end| end > width)) {
@@ -195,7 +179,7 @@ impl PyLoopEvaluator {
                     }
                     _ => {
                         for r in 0..d {
-                            row[c_ed + r] = zeta[6 + r] - rate[r];
+                            row[c_ed + r] = zeta[Model::idx_v(r)] - rate[r];
                         }
                     }
                 }

@@ -1,5 +1,7 @@
 //! Native mirrors of `uvms_osc.trajectories`: minimum-jerk pose waypoints and constant
 //! references.
+use crate::control::TaskKind;
+use crate::model::Model;
 use crate::spatial::{quat_exp, quat_mul};
 
 #[derive(Clone, Debug)]
@@ -81,6 +83,24 @@ impl Reference {
                 rate[..theta.len()].copy_from_slice(theta_dot);
                 accel[..theta.len()].copy_from_slice(theta_ddot);
             }
+        }
+    }
+}
+
+impl TaskKind {
+    /// Whether `reference` fits this task natively: a pose reference (minimum-jerk waypoints
+    /// or a constant pose) for a frame or position task, a joint reference of the model's
+    /// `n_joints` angles for the joint task; nothing for an external task. The one place this
+    /// rule is written: the native `Simulator` and `LoopEvaluator` both ask it. (It lives
+    /// beside [`Reference`] so that `control` does not depend on `sim`.)
+    pub fn accepts(&self, model: &Model, reference: &Reference) -> bool {
+        match (self, reference) {
+            (
+                TaskKind::Frame(_) | TaskKind::Position(_),
+                Reference::MinJerk { .. } | Reference::Pose { .. },
+            ) => true,
+            (TaskKind::Joint, Reference::Joint { theta, .. }) => theta.len() == model.n_joints,
+            _ => false,
         }
     }
 }
