@@ -189,7 +189,7 @@ fn benches(c: &mut Criterion) {
     g.bench_function("closed_loop_step", |b| {
         b.iter(|| {
             if sim.done() {
-                assert!(sim.status.is_none(), "{:?}", sim.status);
+                assert!(sim.data.status.is_none(), "{:?}", sim.data.status);
                 sim.reset();
             }
             black_box(sim.step())
@@ -201,7 +201,7 @@ fn benches(c: &mut Criterion) {
     g.bench_function("closed_loop_step_actuated", |b| {
         b.iter(|| {
             if sim.done() {
-                assert!(sim.status.is_none(), "{:?}", sim.status);
+                assert!(sim.data.status.is_none(), "{:?}", sim.data.status);
                 sim.reset();
             }
             black_box(sim.step())
@@ -215,7 +215,7 @@ fn benches(c: &mut Criterion) {
     g.bench_function("closed_loop_step_actuated_prioritized", |b| {
         b.iter(|| {
             if sim.done() {
-                assert!(sim.status.is_none(), "{:?}", sim.status);
+                assert!(sim.data.status.is_none(), "{:?}", sim.data.status);
                 sim.reset();
             }
             black_box(sim.step())
@@ -225,7 +225,7 @@ fn benches(c: &mut Criterion) {
     g.bench_function("closed_loop_step_implicit", |b| {
         b.iter(|| {
             if sim.done() {
-                assert!(sim.status.is_none(), "{:?}", sim.status);
+                assert!(sim.data.status.is_none(), "{:?}", sim.data.status);
                 sim.reset();
             }
             black_box(sim.step())

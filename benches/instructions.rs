@@ -127,7 +127,7 @@ fn main() {
             run_kernel(n, &mut || {
                 black_box(sim.step());
             });
-            assert!(sim.status.is_none(), "{:?}", sim.status);
+            assert!(sim.data.status.is_none(), "{:?}", sim.data.status);
         }
         "closed_loop_step_actuated" => {
             let plant = Arc::new(eelume_perturbed());
@@ -136,11 +136,11 @@ fn main() {
                 .with_actuators(Allocator::new(&estimate, None, 1e-6).unwrap())
                 .unwrap();
             // UNSHARED=1 recomputes the plant's kinematics (the comparison of docs/speed.md).
-            sim.share_kinematics = std::env::var_os("UNSHARED").is_none();
+            sim.model.share_kinematics = std::env::var_os("UNSHARED").is_none();
             run_kernel(n, &mut || {
                 black_box(sim.step());
             });
-            assert!(sim.status.is_none(), "{:?}", sim.status);
+            assert!(sim.data.status.is_none(), "{:?}", sim.data.status);
         }
         _ => {
             eprintln!("unknown id {id}, one of: {IDS}");

@@ -7,7 +7,7 @@ use super::model::PyModel;
 use super::py_modules;
 use crate::actuators::{CommandStage, FaultKind, ThrusterFault};
 use crate::algorithms::Integrator;
-use crate::sim::SimState;
+use crate::sim::{check_counts, SimState};
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::IntoPyArray;
 use pyo3::exceptions::PyValueError;
@@ -26,6 +26,15 @@ pub struct PySimulator {
 fn rows2(py: Python<'_>, flat: &[f64], k: usize, w: usize) -> PyObject {
     Array2::from_shape_vec((k, w), flat[..k * w].to_vec())
         .expect("shape")
+        .into_pyarray(py)
+        .into_any()
+        .unbind()
+}
+
+/// Columns `cols` of the first `k` rows of a row-major buffer `w` wide, as a `k x cols.len()`
+/// array (one task's block of the flat recording).
+fn columns(py: Python<'_>, flat: &[f64], k: usize, w: usize, cols: std::ops::Range<usize>) -> PyObject {
+    Array2::from_shape_fn((k, cols.len()), |(t, c)| flat[t * w + cols.start + c])
         .into_pyarray(py)
         .into_any()
         .unbind()
@@ -123,14 +132,7 @@ impl PySimulator {
         let dims = c.ctrl.dims.clone();
         let laws_py: Vec<Bound<'_, PyAny>> = task_laws.try_iter()?.collect::<PyResult<_>>()?;
         let refs_py: Vec<Bound<'_, PyAny>> = references.try_iter()?.collect::<PyResult<_>>()?;
-        if laws_py.len() != dims.len() || refs_py.len() != dims.len() {
-            return Err(PyValueError::new_err(format!(
-                "{} tasks, {} laws and {} references: expected equal numbers",
-                dims.len(),
-                laws_py.len(),
-                refs_py.len()
-            )));
-        }
+        check_counts(dims.len(), laws_py.len(), refs_py.len()).map_err(to_pyerr)?;
         let laws = laws_py
             .iter()
             .enumerate()
@@ -157,15 +159,9 @@ impl PySimulator {
             SimState::new(pm, c.model.clone(), c.ctrl.clone(), laws, refs, xi0, zeta0, dt, n_steps, method)
                 .and_then(|st| st.with_control(control_dt, record_steps))
                 .map_err(to_pyerr)?;
-        st.current = current.clone();
+        st = st.with_current(current.clone());
         if let Some(a) = &allocator {
-            let a = a.get();
-            if a.model.nv != st.estimate.nv || a.model.n_actuators() != st.estimate.n_actuators() {
-                return Err(PyValueError::new_err(
-                    "allocator: its model's size or actuators differ from the controller's model",
-                ));
-            }
-            st = st.with_actuators(a.alloc.clone()).map_err(to_pyerr)?;
+            st = st.with_actuators(a.get().alloc.clone()).map_err(to_pyerr)?;
         }
         st = st.with_faults(faults, tell_allocator).map_err(to_pyerr)?;
         st = st.with_command_stage(stage).map_err(to_pyerr)?;
@@ -180,7 +176,7 @@ impl PySimulator {
         kw.set_item("dt", dt)?;
         kw.set_item("t_final", t_final)?;
         kw.set_item("integrator", &integrator)?;
-        kw.set_item("control_dt", st.control_dt)?;
+        kw.set_item("control_dt", st.model.control_dt)?;
         kw.set_item("record", if record_steps { "step" } else { "control" })?;
         kw.set_item("plant_integration", "native")?;
         kw.set_item("laws", PyList::new(py, &laws_py)?)?;
@@ -222,51 +218,60 @@ impl PySimulator {
 
     #[getter]
     fn k(&self) -> usize {
-        self.state.lock().unwrap_or_else(|e| e.into_inner()).k
+        self.state.lock().unwrap_or_else(|e| e.into_inner()).data.k
     }
     #[getter]
     fn n_steps(&self) -> usize {
-        self.state.lock().unwrap_or_else(|e| e.into_inner()).n_steps
+        self.state.lock().unwrap_or_else(|e| e.into_inner()).model.n_steps
     }
     #[getter]
     fn t(&self) -> f64 {
         let st = self.state.lock().unwrap_or_else(|e| e.into_inner());
-        st.k as f64 * st.dt
+        st.data.k as f64 * st.model.dt
     }
     #[getter]
     fn xi<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
-        numpy::PyArray1::from_slice(py, &self.state.lock().unwrap_or_else(|e| e.into_inner()).xi)
+        numpy::PyArray1::from_slice(py, &self.state.lock().unwrap_or_else(|e| e.into_inner()).data.xi)
     }
     #[getter]
     fn zeta<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
-        numpy::PyArray1::from_slice(py, &self.state.lock().unwrap_or_else(|e| e.into_inner()).zeta)
+        numpy::PyArray1::from_slice(py, &self.state.lock().unwrap_or_else(|e| e.into_inner()).data.zeta)
     }
     #[getter]
     fn status(&self) -> String {
-        self.state.lock().unwrap_or_else(|e| e.into_inner()).status.clone().unwrap_or_else(|| "ok".into())
+        self.state
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .data
+            .status
+            .clone()
+            .unwrap_or_else(|| "ok".into())
     }
 
     /// The recording so far as a `uvms_osc.simulation.SimulationResult`.
     fn result(&self, py: Python<'_>) -> PyResult<PyObject> {
         let st = self.state.lock().unwrap_or_else(|e| e.into_inner());
         let rec_cls = py_modules::task_record(py)?;
-        let (k, nq, nv) = (st.rows, st.plant.nq, st.plant.nv);
-        let r = &st.rec;
+        let (m, d) = (&st.model, &st.data);
+        let (k, nq, nv) = (d.rows, m.plant.nq, m.plant.nv);
+        let r = &d.rec;
+        let (D, V) = (m.ctrl.total_dim(), m.value_row[m.ctrl.tasks.len()]);
         let tasks = PyList::empty(py);
-        for i in 0..st.ctrl.tasks.len() {
-            let (d, vd) = (st.ctrl.dims[i], st.value_dims[i]);
+        for i in 0..m.ctrl.tasks.len() {
+            let (rows, vals) = (d.cd.rows(i), m.value_row[i]..m.value_row[i + 1]);
             let kw = PyDict::new(py);
             kw.set_item("name", &self.task_names[i])?;
-            kw.set_item("dim", d)?;
-            kw.set_item("reference", rows2(py, &r.reference[i], k, vd))?;
-            kw.set_item("value", rows2(py, &r.value[i], k, vd))?;
-            kw.set_item("error", rows2(py, &r.error[i], k, d))?;
-            kw.set_item("error_rate", rows2(py, &r.error_rate[i], k, d))?;
-            kw.set_item("acceleration", rows2(py, &r.acceleration[i], k, d))?;
-            kw.set_item("rank", Array1::from_vec(r.rank[i][..k].to_vec()).into_pyarray(py))?;
-            if !r.sigma[i].is_empty() {
-                kw.set_item("sigma", rows2(py, &r.sigma[i], k, d))?;
-                kw.set_item("v", rows2(py, &r.v[i], k, d))?;
+            kw.set_item("dim", rows.len())?;
+            kw.set_item("reference", columns(py, &r.reference, k, V, vals.clone()))?;
+            kw.set_item("value", columns(py, &r.value, k, V, vals))?;
+            kw.set_item("error", columns(py, &r.error, k, D, rows.clone()))?;
+            kw.set_item("error_rate", columns(py, &r.error_rate, k, D, rows.clone()))?;
+            kw.set_item("acceleration", columns(py, &r.acceleration, k, D, rows.clone()))?;
+            let nt = m.ctrl.tasks.len();
+            kw.set_item("rank", Array1::from_shape_fn(k, |t| r.rank[t * nt + i]).into_pyarray(py))?;
+            if m.laws[i].is_stateful() {
+                kw.set_item("sigma", columns(py, &r.sigma, k, D, rows.clone()))?;
+                kw.set_item("v", columns(py, &r.v, k, D, rows))?;
             }
             tasks.append(rec_cls.call((), Some(&kw))?)?;
         }
@@ -276,17 +281,17 @@ impl PySimulator {
         kw.set_item("zeta", rows2(py, &r.zeta, k, nv))?;
         kw.set_item("tau", rows2(py, &r.tau, k, nv))?;
         kw.set_item("tasks", tasks)?;
-        kw.set_item("xi_final", numpy::PyArray1::from_slice(py, &st.xi))?;
-        kw.set_item("zeta_final", numpy::PyArray1::from_slice(py, &st.zeta))?;
+        kw.set_item("xi_final", numpy::PyArray1::from_slice(py, &d.xi))?;
+        kw.set_item("zeta_final", numpy::PyArray1::from_slice(py, &d.zeta))?;
         kw.set_item("metadata", self.metadata.bind(py).call_method0("copy")?)?;
-        kw.set_item("status", st.status.clone().unwrap_or_else(|| "ok".into()))?;
-        if st.actuation.is_some() {
-            let na = st.plant.n_actuators();
+        kw.set_item("status", d.status.clone().unwrap_or_else(|| "ok".into()))?;
+        if m.actuation.is_some() {
+            let na = m.plant.n_actuators();
             kw.set_item("u_command", rows2(py, &r.u_command, k, na))?;
             kw.set_item("u_actual", rows2(py, &r.u_actual, k, na))?;
             kw.set_item("allocation_residual", rows2(py, &r.residual, k, nv))?;
             kw.set_item("tau_applied", rows2(py, &r.tau_applied, k, nv))?;
-            kw.set_item("allocation_miss", rows2(py, &r.allocation_miss, k, st.ctrl.tasks.len()))?;
+            kw.set_item("allocation_miss", rows2(py, &r.allocation_miss, k, m.ctrl.tasks.len()))?;
         }
         Ok(py_modules::simulation_result(py)?.call((), Some(&kw))?.unbind())
     }
@@ -352,9 +357,11 @@ pub fn run_batch(
     }
     let mut guards: Vec<_> =
         simulators.iter().map(|s| s.get().state.lock().unwrap_or_else(|e| e.into_inner())).collect();
-    let (nq, nv, K) = (guards[0].plant.nq, guards[0].plant.nv, guards[0].n_rows);
-    let (dt0, every0, steps0) = (guards[0].dt, guards[0].control_every, guards[0].record_steps);
+    let (nq, nv, K) = (guards[0].model.plant.nq, guards[0].model.plant.nv, guards[0].model.n_rows);
+    let m0 = &guards[0].model;
+    let (dt0, every0, steps0) = (m0.dt, m0.control_every, m0.record_steps);
     for (i, g) in guards.iter().enumerate() {
+        let g = &g.model;
         if g.plant.nq != nq || g.n_rows != K {
             return Err(PyValueError::new_err(format!(
                 "simulators[{i}]: every simulator must have the same model size and number of steps"
@@ -383,35 +390,38 @@ pub fn run_batch(
     let mut xi = Array3::<f64>::zeros((B, K, nq));
     let mut zeta = Array3::<f64>::zeros((B, K, nv));
     let mut tau = Array3::<f64>::zeros((B, K, nv));
-    let r = refs[0].ctrl.tasks.len();
-    let mut errors: Vec<Array3<f64>> = (0..r).map(|i| Array3::zeros((B, K, refs[0].ctrl.dims[i]))).collect();
+    let r = refs[0].model.ctrl.tasks.len();
+    let mut errors: Vec<Array3<f64>> =
+        (0..r).map(|i| Array3::zeros((B, K, refs[0].model.ctrl.dims[i]))).collect();
     let mut ranks: Vec<Array2<i64>> = (0..r).map(|_| Array2::zeros((B, K))).collect();
     let mut steps = Vec::with_capacity(B);
     let mut rows = Vec::with_capacity(B);
     let mut status = Vec::with_capacity(B);
     for (b, s) in refs.iter().enumerate() {
-        let k = s.rows;
-        steps.push(s.k);
+        let (m, d) = (&s.model, &s.data);
+        let (k, nt, D) = (d.rows, m.ctrl.tasks.len(), m.ctrl.total_dim());
+        steps.push(d.k);
         rows.push(k);
-        status.push(s.status.clone().unwrap_or_else(|| "ok".into()));
+        status.push(d.status.clone().unwrap_or_else(|| "ok".into()));
         for t in 0..k {
             for c in 0..nq {
-                xi[(b, t, c)] = s.rec.xi[t * nq + c];
+                xi[(b, t, c)] = d.rec.xi[t * nq + c];
             }
             for c in 0..nv {
-                zeta[(b, t, c)] = s.rec.zeta[t * nv + c];
-                tau[(b, t, c)] = s.rec.tau[t * nv + c];
+                zeta[(b, t, c)] = d.rec.zeta[t * nv + c];
+                tau[(b, t, c)] = d.rec.tau[t * nv + c];
             }
-            for i in 0..r.min(s.ctrl.tasks.len()) {
-                let d = s.ctrl.dims[i];
-                for c in 0..d.min(errors[i].shape()[2]) {
-                    errors[i][(b, t, c)] = s.rec.error[i][t * d + c];
+            for i in 0..r.min(nt) {
+                let rows_i = d.cd.rows(i);
+                for c in 0..rows_i.len().min(errors[i].shape()[2]) {
+                    errors[i][(b, t, c)] = d.rec.error[t * D + rows_i.start + c];
                 }
-                ranks[i][(b, t)] = s.rec.rank[i][t];
+                ranks[i][(b, t)] = d.rec.rank[t * nt + i];
             }
         }
     }
-    let (dt, every) = (refs[0].dt, if refs[0].record_steps { 1 } else { refs[0].control_every });
+    let m0 = &refs[0].model;
+    let (dt, every) = (m0.dt, if m0.record_steps { 1 } else { m0.control_every });
     drop(refs);
     drop(guards);
     let out = PyDict::new(py);

@@ -1,57 +1,83 @@
 //! Native mirrors of `uvms_osc.control.laws.PD` and `GSTA`, in the same operation order.
+//!
+//! A law is split as the controller is ([`crate::control::Controller`] and its
+//! `ControllerData`): [`Law`] holds its parameters (the gains, fixed for a run) and
+//! [`LawState`] what changes as the loop runs (GSTA's integrator `v` and the numbers of the
+//! last command). `Law::state` makes the state a run starts from; `command` and `advance`
+//! read the parameters and write the state.
 use nalgebra::DMatrix;
 
+/// The parameters of one task's law, each gain one value per task coordinate (d_i).
 #[derive(Clone, Debug)]
 pub enum Law {
-    /// eq. (23): `a = x_ddot_d - kd e_dot - kp e`.
+    /// eq. (23): `a = x_ddot_d - kd e_dot - kp e`; `kp`, `kd`: d_i.
     Pd { kp: Vec<f64>, kd: Vec<f64> },
     /// eqs. (24)–(28), `sgn(s) = tanh(s / eps)`; `v` integrates in the controllable
-    /// directions only (`v += dt U U^T v_dot`).
-    Gsta {
-        A: Vec<f64>,
-        B: Vec<f64>,
-        L: Vec<f64>,
-        Omega: Vec<f64>,
-        eps: f64,
-        v0: Vec<f64>,
-        v: Vec<f64>,
-        sigma: Vec<f64>,
-        v_dot: Vec<f64>,
-        tmp: Vec<f64>,
-    },
+    /// directions only (`v += dt U U^T v_dot`). `A`, `B`, `L`, `Omega` (the gains of eqs.
+    /// 25–28): d_i each; `eps`: the width of the smoothed sign; `v0`: d_i, the integrator's
+    /// initial state `v(0)`.
+    Gsta { A: Vec<f64>, B: Vec<f64>, L: Vec<f64>, Omega: Vec<f64>, eps: f64, v0: Vec<f64> },
+}
+
+/// The state of one task's law. Empty (every vector of length 0) for a stateless law (PD).
+#[derive(Clone, Debug, Default)]
+pub struct LawState {
+    /// d_i: GSTA's integrator state `v` (eq. 27), advanced by [`Law::advance`].
+    pub v: Vec<f64>,
+    /// d_i: the sliding variable `sigma = e_dot + Omega e` (eq. 24) of the last command.
+    pub sigma: Vec<f64>,
+    /// d_i: `v_dot = -B phi_2(sigma)` (eq. 27) of the last command, which `advance` integrates.
+    pub v_dot: Vec<f64>,
+    /// d_i: scratch of `advance` (`U_k^T v_dot`, weighted).
+    tmp: Vec<f64>,
 }
 
 impl Law {
     pub fn gsta(A: Vec<f64>, B: Vec<f64>, L: Vec<f64>, Omega: Vec<f64>, eps: f64, v0: Vec<f64>) -> Law {
-        let d = v0.len();
-        Law::Gsta {
-            A,
-            B,
-            L,
-            Omega,
-            eps,
-            v: v0.clone(),
-            v0,
-            sigma: vec![0.0; d],
-            v_dot: vec![0.0; d],
-            tmp: vec![0.0; d],
+        Law::Gsta { A, B, L, Omega, eps, v0 }
+    }
+
+    /// The number of task coordinates the law is sized for.
+    pub fn dim(&self) -> usize {
+        match self {
+            Law::Pd { kp, kd } => kp.len().max(kd.len()),
+            Law::Gsta { v0, .. } => v0.len(),
         }
     }
 
-    pub fn reset(&mut self) {
-        if let Law::Gsta { v, v0, .. } = self {
-            v.copy_from_slice(v0);
+    /// Whether the law has a state (`sigma`, `v` are recorded).
+    pub fn is_stateful(&self) -> bool {
+        matches!(self, Law::Gsta { .. })
+    }
+
+    /// The state a run starts from (`v = v0`).
+    pub fn state(&self) -> LawState {
+        match self {
+            Law::Pd { .. } => LawState::default(),
+            Law::Gsta { v0, .. } => {
+                let d = v0.len();
+                LawState { v: v0.clone(), sigma: vec![0.0; d], v_dot: vec![0.0; d], tmp: vec![0.0; d] }
+            }
         }
     }
 
-    pub fn command(&mut self, e: &[f64], e_dot: &[f64], xdd_d: &[f64], a: &mut [f64]) {
+    /// Back to the initial state: `v = v0`.
+    pub fn reset(&self, st: &mut LawState) {
+        if let Law::Gsta { v0, .. } = self {
+            st.v.copy_from_slice(v0);
+        }
+    }
+
+    /// `(e, e_dot, x_ddot_d, v) => a` (d_i each), and GSTA's `sigma`, `v_dot` into `st`.
+    pub fn command(&self, st: &mut LawState, e: &[f64], e_dot: &[f64], xdd_d: &[f64], a: &mut [f64]) {
         match self {
             Law::Pd { kp, kd } => {
                 for k in 0..e.len() {
                     a[k] = pd_acceleration(kp[k], kd[k], e[k], e_dot[k], xdd_d[k]);
                 }
             }
-            Law::Gsta { A, B, L, Omega, eps, v, sigma, v_dot, .. } => {
+            Law::Gsta { A, B, L, Omega, eps, .. } => {
+                let LawState { v, sigma, v_dot, .. } = st;
                 for k in 0..e.len() {
                     let g = GstaGains { A: A[k], B: B[k], L: L[k], Omega: Omega[k], eps: *eps };
                     (sigma[k], v_dot[k], a[k]) = gsta_coordinate(g, e[k], e_dot[k], xdd_d[k], v[k]);
@@ -63,20 +89,13 @@ impl Law {
     /// Integrate the state over `dt`; `U` holds the controllable basis in its first `rank`
     /// columns and `weights` their rank-transition weights (`v += dt U_k diag(w) U_k^T v_dot`,
     /// the frozen-integrator rule following the controller's weights).
-    pub fn advance(&mut self, dt: f64, U: &DMatrix<f64>, weights: &[f64], rank: usize) {
-        if let Law::Gsta { v, v_dot, tmp, .. } = self {
+    pub fn advance(&self, st: &mut LawState, dt: f64, U: &DMatrix<f64>, weights: &[f64], rank: usize) {
+        if let Law::Gsta { .. } = self {
+            let LawState { v, v_dot, tmp, .. } = st;
             integrate_controllable(v, v_dot, U, weights, rank, dt, tmp);
         }
     }
-
-    pub fn state(&self) -> Option<(&[f64], &[f64])> {
-        match self {
-            Law::Gsta { sigma, v, .. } => Some((sigma, v)),
-            _ => None,
-        }
-    }
 }
-
 /// Eq. (23) for one coordinate: `a = x_ddot_d - kd e_dot - kp e`.
 #[inline]
 pub fn pd_acceleration(kp: f64, kd: f64, e: f64, e_dot: f64, xdd_d: f64) -> f64 {

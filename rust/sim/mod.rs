@@ -5,6 +5,8 @@ pub mod laws;
 pub mod reference;
 pub mod simulator;
 
-pub use laws::Law;
+pub use laws::{Law, LawState};
 pub use reference::Reference;
-pub use simulator::{same_kinematics, Actuation, Recording, SimState};
+pub use simulator::{
+    check_counts, same_kinematics, ActuationData, ActuationModel, Recording, SimData, SimModel, SimState,
+};

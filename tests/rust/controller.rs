@@ -260,13 +260,63 @@ fn the_actuated_loop_shares_the_estimates_kinematics_only_where_they_are_the_pla
         let mut sim = study_sim(plant.clone(), estimate.clone(), true, 200, Integrator::Euler)
             .with_actuators(Allocator::new(&estimate, None, 1e-6).unwrap())
             .unwrap();
-        assert!(sim.share_kinematics);
-        sim.share_kinematics = share;
-        assert_eq!(sim.run(200), 200, "{:?}", sim.status);
-        sim.rec
+        assert!(sim.model.share_kinematics);
+        sim.model.share_kinematics = share;
+        assert_eq!(sim.run(200), 200, "{:?}", sim.data.status);
+        sim.data.rec
     };
     let (shared, recomputed) = (run(true), run(false));
     assert_eq!(shared.xi, recomputed.xi);
     assert_eq!(shared.tau_applied, recomputed.tau_applied);
     assert_eq!(shared.u_actual, recomputed.u_actual);
+}
+
+#[test]
+fn the_recording_lays_each_task_out_at_the_controllers_task_rows() {
+    // The flat recording: task i's error .. v columns are the controller's
+    // `task_row[i]..task_row[i + 1]`, its reference/value columns `value_row[i]..`. Checked
+    // against numbers computed here from the recorded state: the joint task's value and error
+    // from xi and the reference angles, the frame tasks' positions from their frame poses,
+    // and GSTA's sliding variable `sigma = e_dot + Omega e` (Omega = 1) from the recorded
+    // error and rate.
+    use std::sync::Arc;
+    use uvms_osc_core::algorithms::{frame_pose, Integrator};
+    let model = Arc::new(eelume_nominal());
+    let mut sim = study_sim(model.clone(), model.clone(), true, 30, Integrator::Euler);
+    assert_eq!(sim.run(30), 30, "{:?}", sim.data.status);
+    let (m, d) = (&sim.model, &sim.data);
+    let (nq, nt, D) = (model.nq, m.ctrl.tasks.len(), m.ctrl.total_dim());
+    let V = m.value_row[nt];
+    assert_eq!(m.value_dims, vec![7, 7, model.n_joints]);
+    assert_eq!(d.cd.task_row, vec![0, 6, 12, 12 + model.n_joints]);
+    assert_eq!((d.rec.error.len(), d.rec.value.len(), d.rec.rank.len()), (30 * D, 30 * V, 30 * nt));
+    let theta0 = eelume_theta0();
+    let mut data = Data::new(&model);
+    for t in [0, 7, 29] {
+        let xi = &d.rec.xi[t * nq..(t + 1) * nq];
+        forward_kinematics(&model, &mut data, xi);
+        // the joint task (i = 2)
+        let (rows, vals) = (d.cd.rows(2), m.value_row[2]..m.value_row[3]);
+        for k in 0..model.n_joints {
+            assert_eq!(d.rec.value[t * V + vals.start + k], xi[7 + k]);
+            assert_eq!(d.rec.reference[t * V + vals.start + k], theta0[k]);
+            assert_eq!(d.rec.error[t * D + rows.start + k], xi[7 + k] - theta0[k]);
+            assert_eq!(d.rec.sigma[t * D + rows.start + k], 0.0, "PD has no sigma");
+        }
+        // the frame tasks (base, end effector): position value and error
+        for (i, frame) in [(0, "base"), (1, "end_effector")] {
+            let X = frame_pose(&model, &data, model.frame_index(frame).unwrap());
+            let (rows, vals) = (d.cd.rows(i), m.value_row[i]..m.value_row[i + 1]);
+            for c in 0..3 {
+                assert_eq!(d.rec.value[t * V + vals.start + c], X.p[c]);
+                let e = X.p[c] - d.rec.reference[t * V + vals.start + c];
+                assert_eq!(d.rec.error[t * D + rows.start + c], e);
+            }
+            for c in rows.clone() {
+                let (e, ed) = (d.rec.error[t * D + c], d.rec.error_rate[t * D + c]);
+                assert_eq!(d.rec.sigma[t * D + c], ed + e);
+            }
+            assert!(d.rec.rank[t * nt + i] >= 0 && d.rec.rank[t * nt + i] <= 6);
+        }
+    }
 }

@@ -244,10 +244,10 @@ fn hot_path_does_not_allocate() {
         ("sim::SimState::step (PD, RK4)", false, Integrator::Rk4),
     ] {
         let mut sim = study_sim(plant.clone(), estimate.clone(), gsta, 100, method);
-        report.push((name, allocations(|| assert!(sim.step(), "{:?}", sim.status))));
+        report.push((name, allocations(|| assert!(sim.step(), "{:?}", sim.data.status))));
     }
     let mut sim = study_sim(plant.clone(), estimate.clone(), true, 100, Integrator::Euler);
-    sim.current = Some(Current::Sinusoid {
+    sim.model.current = Some(Current::Sinusoid {
         mean: nalgebra::Vector3::new(0.2, 0.1, 0.0),
         amplitude: nalgebra::Vector3::new(0.05, 0.0, 0.02),
         period: 7.0,
@@ -255,7 +255,7 @@ fn hot_path_does_not_allocate() {
     });
     report.push((
         "sim::SimState::step (GSTA, Euler, sinusoidal current)",
-        allocations(|| assert!(sim.step(), "{:?}", sim.status)),
+        allocations(|| assert!(sim.step(), "{:?}", sim.data.status)),
     ));
 
     let mut sim = study_sim(plant.clone(), estimate.clone(), true, 100, Integrator::Euler)
@@ -263,10 +263,10 @@ fn hot_path_does_not_allocate() {
         .unwrap();
     let smooth =
         study_controller(&estimate).with_transition(RankTransition::Smooth, vec![1.0, 1.5, 25.0]).unwrap();
-    sim.ctrl = smooth;
+    sim.model.ctrl = smooth;
     report.push((
         "sim::SimState::step (GSTA, smooth, with actuators)",
-        allocations(|| assert!(sim.step(), "{:?}", sim.status)),
+        allocations(|| assert!(sim.step(), "{:?}", sim.data.status)),
     ));
 
     let mut sim = study_sim(plant.clone(), estimate.clone(), true, 100, Integrator::Euler)
@@ -278,7 +278,7 @@ fn hot_path_does_not_allocate() {
         .unwrap();
     report.push((
         "sim::SimState::step (GSTA, prioritized, lag-aware, dead thruster)",
-        allocations(|| assert!(sim.step(), "{:?}", sim.status)),
+        allocations(|| assert!(sim.step(), "{:?}", sim.data.status)),
     ));
     // A control period of 5 steps: 10 calls take control updates and held steps.
     for (name, record_steps) in [
@@ -290,7 +290,7 @@ fn hot_path_does_not_allocate() {
             .unwrap()
             .with_actuators(Allocator::new(&estimate, None, 1e-6).unwrap())
             .unwrap();
-        report.push((name, allocations(|| assert!(sim.step(), "{:?}", sim.status))));
+        report.push((name, allocations(|| assert!(sim.step(), "{:?}", sim.data.status))));
     }
     // Both at once: a control period of 5 steps with the prioritized, lag-aware allocation and
     // a thruster that dies between two control updates (t = 0.07 s, inside the measured calls;
@@ -306,7 +306,7 @@ fn hot_path_does_not_allocate() {
         .unwrap();
     report.push((
         "sim::SimState::step (control_dt = 5 dt, prioritized, lag-aware, fault between updates)",
-        allocations(|| assert!(sim.step(), "{:?}", sim.status)),
+        allocations(|| assert!(sim.step(), "{:?}", sim.data.status)),
     ));
 
     for (name, n) in &report {
