@@ -13,20 +13,21 @@ pub enum Law {
     /// eq. (23): `a = x_ddot_d - kd e_dot - kp e`; `kp`, `kd`: d_i.
     Pd { kp: Vec<f64>, kd: Vec<f64> },
     /// eqs. (24)–(28), `sgn(s) = tanh(s / eps)`; `v` integrates in the controllable
-    /// directions only (`v += dt U U^T v_dot`). `A`, `B`, `L`, `Omega` (the gains of eqs.
-    /// 25–28): d_i each; `eps`: the width of the smoothed sign; `v0`: d_i, the integrator's
-    /// initial state `v(0)`.
+    /// directions only (`v += dt U U^T v_dot`). `A_i`, `B_i` (eq. 28), `L` (eq. 25),
+    /// `Omega_i` (eq. 26): d_i each; `eps`: the width of the smoothed sign; `v0`: d_i, the
+    /// integrator's initial state `v_i(0)`.
     Gsta { A: Vec<f64>, B: Vec<f64>, L: Vec<f64>, Omega: Vec<f64>, eps: f64, v0: Vec<f64> },
 }
 
 /// The state of one task's law. Empty (every vector of length 0) for a stateless law (PD).
 #[derive(Clone, Debug, Default)]
 pub struct LawState {
-    /// d_i: GSTA's integrator state `v` (eq. 27), advanced by [`Law::advance`].
+    /// d_i: GSTA's integrator state `v_i` (eq. 28), advanced by [`Law::advance`].
     pub v: Vec<f64>,
-    /// d_i: the sliding variable `sigma = e_dot + Omega e` (eq. 24) of the last command.
+    /// d_i: the sliding variable `sigma_i = e_dot + Omega_i e` (eq. 26) of the last command.
     pub sigma: Vec<f64>,
-    /// d_i: `v_dot = -B phi_2(sigma)` (eq. 27) of the last command, which `advance` integrates.
+    /// d_i: `v_dot_i = -B_i phi_2(sigma_i)` (eq. 28) of the last command, which `advance`
+    /// integrates.
     pub v_dot: Vec<f64>,
     /// d_i: scratch of `advance` (`U_k^T v_dot`, weighted).
     tmp: Vec<f64>,

@@ -63,18 +63,20 @@ pub struct Recording {
     pub error_rate: Vec<f64>,
     /// rows x D: the task accelerations `a_i` the laws command (eqs. 23, 28).
     pub acceleration: Vec<f64>,
-    /// rows x D with a stateful law (GSTA), else empty: `sigma` (eq. 24) and the integrator
-    /// state `v` (eq. 27); the columns of stateless laws stay zero.
+    /// rows x D if some law has a state (GSTA), else empty: the sliding variables `sigma_i`
+    /// (eq. 26); the columns of stateless laws (PD) stay zero.
     pub sigma: Vec<f64>,
+    /// rows x D (as `sigma`): GSTA's integrator states `v_i` (eq. 28).
     pub v: Vec<f64>,
     /// rows x r: each task's rank `m_i` (Remark 1).
     pub rank: Vec<i64>,
-    /// With actuators (n_actuators per row): the allocator's commands, the lagged and
-    /// clipped actuator outputs, the allocation residual `A u_command - tau` (nv) and the
-    /// generalized force the plant received, `A u_actual` (nv). Empty without actuators.
+    /// rows x n_actuators with actuators (empty without): the commands sent, `u_command`.
     pub u_command: Vec<f64>,
+    /// rows x n_actuators: the lagged and clipped actuator outputs `u_actual`.
     pub u_actual: Vec<f64>,
+    /// rows x nv: the allocation residual `A u - tau` (the allocator's `u`).
     pub residual: Vec<f64>,
+    /// rows x nv: the generalized force the plant received, `A_plant(xi) u_actual`.
     pub tau_applied: Vec<f64>,
     /// With actuators (r per row): each task's acceleration miss `|J_i M^-1 (A u - tau)|` of
     /// the allocation (the square roots of the allocator's level costs).
@@ -87,16 +89,18 @@ pub struct Recording {
 pub struct ActuationModel {
     /// The allocator, on the controller's model (its nominal limits are `alloc.lower/upper`).
     pub alloc: Allocator,
-    /// Thruster faults on the plant, and whether the allocator is told of them.
+    /// Thruster faults on the plant (each with its time and kind).
     pub faults: Vec<ThrusterFault>,
+    /// Whether the allocator is told of a fault (solves within the faulted limits).
     pub tell_allocator: bool,
     /// What is sent to the actuators given the allocation ([`CommandStage`]).
     pub stage: CommandStage,
     /// n_actuators: the controller's model's lag gains over the control period,
     /// `1 - exp(-control_dt / T)` (1 without lag).
     pub gain_est: Vec<f64>,
-    /// n_actuators: the plant's actuator limits before any fault.
+    /// n_actuators: the plant's actuator lower limits before any fault.
     plant_lower0: Vec<f64>,
+    /// n_actuators: the plant's actuator upper limits before any fault.
     plant_upper0: Vec<f64>,
 }
 
@@ -108,19 +112,22 @@ pub struct ActuationData {
     /// The plant's actuator lag: its state `u_actual` (n_actuators) and its current limits
     /// (the plant's, changed by faults).
     pub lag: ActuatorLag,
-    /// nv x n_actuators: `A(xi)` of the plant; nv: the force it receives, `A u_actual`.
+    /// nv x n_actuators: the plant's actuation matrix `A_plant(xi)`.
     pub A_plant: DMatrix<f64>,
+    /// nv: the force the plant receives, `A_plant(xi) u_actual`.
     pub tau_applied: DVector<f64>,
     /// Per fault: whether it acts yet.
     pub fault_active: Vec<bool>,
-    /// n_actuators: the command sent (held until the next control update), the controller's
-    /// copy of the lag state, and the bounds the allocator knows (nominal, or after the faults
-    /// it is told).
+    /// n_actuators: the command sent, `u_command`, held until the next control update.
     pub command: Vec<f64>,
+    /// n_actuators: the controller's copy of the lag state (on its model's lag gains).
     pub u_est: Vec<f64>,
+    /// n_actuators: the lower and upper bounds the allocator knows (nominal, or after the
+    /// faults it is told).
     pub known_lower: Vec<f64>,
     pub known_upper: Vec<f64>,
-    /// n_actuators: this allocation's bounds (the known ones, or what the lag can reach).
+    /// n_actuators: this allocation's lower and upper bounds (the known ones, or what the lag
+    /// can reach by the end of the control period).
     bound_lower: Vec<f64>,
     bound_upper: Vec<f64>,
 }
@@ -271,27 +278,32 @@ pub struct SimModel {
     pub laws: Vec<Law>,
     /// Per task (r): the reference `x_d(t)`, `x_dot_d(t)`, `x_ddot_d(t)`.
     pub refs: Vec<Reference>,
-    /// nq, nv: the initial state `xi(0)`, `zeta(0)`.
+    /// nq: the initial configuration `xi(0)` (eq. 1a).
     pub xi0: Vec<f64>,
+    /// nv: the initial velocity `zeta(0)`.
     pub zeta0: Vec<f64>,
-    /// The integration step `dt` (s) and the plant's integrator.
+    /// The integration step `dt` (s).
     pub dt: f64,
+    /// The plant's integrator (explicit Euler, the paper's ODE1, by default).
     pub integrator: Integrator,
-    /// Integration steps per control update (`control_dt / dt`, 1: the paper's loop) and the
-    /// control period `control_dt` the laws advance by (`dt` when 1).
+    /// Integration steps per control update (`control_dt / dt`, 1: the paper's loop).
     pub control_every: usize,
+    /// The control period `control_dt` (s) the laws advance by (`dt` when `control_every = 1`).
     pub control_dt: f64,
     /// Record every integration step (`record="step"`) instead of every control update.
     pub record_steps: bool,
-    /// The horizon in integration steps, and the rows of the recording it needs.
+    /// The horizon in integration steps.
     pub n_steps: usize,
+    /// The rows of the recording the horizon needs.
     pub n_rows: usize,
     /// The sea current the plant moves in (None: still water). The controller's model does
     /// not know it. Sampled at the start of each step and held over it.
     pub current: Option<Current>,
     /// Per task (r): the width of its reference/value columns ([`TaskKind::value_dim`]: 7 for
-    /// poses, 3 for positions, n for joints), and r + 1 offsets of those columns (`V` in all).
+    /// poses, 3 for positions, n for joints).
     pub value_dims: Vec<usize>,
+    /// r + 1 offsets: task i's reference/value columns are `value_row[i]..value_row[i + 1]`,
+    /// `value_row[r] = V`.
     pub value_row: Vec<usize>,
     /// The actuator chain between the controller and the plant; None applies `tau` directly
     /// (ideal actuation, the paper's).
@@ -308,16 +320,19 @@ pub struct SimModel {
 /// updates, the actuators' state and the recording.
 #[derive(Clone, Debug)]
 pub struct SimData {
-    /// nq, nv: the plant's state `xi`, `zeta` at step `k`.
+    /// nq: the plant's configuration `xi` at step `k` (eq. 1a).
     pub xi: Vec<f64>,
+    /// nv: the plant's velocity `zeta` at step `k`.
     pub zeta: Vec<f64>,
-    /// Integration steps taken, and rows recorded so far.
+    /// Integration steps taken.
     pub k: usize,
+    /// Rows recorded so far.
     pub rows: usize,
     /// None while running; why the run stopped early (a non-finite value, a failed solve).
     pub status: Option<String>,
-    /// Kinematics and dynamics workspaces of the plant and of the estimate.
+    /// The plant's kinematics and dynamics workspace.
     pub pdata: Data,
+    /// The estimate's kinematics and dynamics workspace (`prepare` fills it).
     pub edata: Data,
     /// The controller's output record (`J`, `Lambda_i`, `U_i`, ranks, weights, `tau`): held
     /// between control updates.
@@ -327,15 +342,19 @@ pub struct SimData {
     /// The actuator chain's state (with [`SimModel::actuation`]).
     pub actuation: Option<ActuationData>,
     pub rec: Recording,
-    /// Per task: a reference's value (7 for a pose even for a position task), rate and
-    /// acceleration (6 for a pose, d_i for the joints) at the last update.
+    /// Per task: the reference's value `x_d` at the last update (7 for a pose, even for a
+    /// position task; n for the joints).
     rv: Vec<Vec<f64>>,
+    /// Per task: the reference's rate `x_dot_d` (6 for a pose, d_i otherwise).
     rr: Vec<Vec<f64>>,
+    /// Per task: the reference's acceleration `x_ddot_d` (6 for a pose, d_i otherwise).
     ra: Vec<Vec<f64>>,
-    /// D: the task errors `e`, error rates `e_dot` and the accelerations `a` the laws command,
-    /// stacked as the controller takes them (rows `task_row[i]..`); held between updates.
+    /// D: the task errors `e` (rows `task_row[i]..`, as the controller stacks them); held
+    /// between updates.
     e: Vec<f64>,
+    /// D: the error rates `e_dot = J zeta - x_dot_d`.
     ed: Vec<f64>,
+    /// D: the task accelerations `a` the laws command (eqs. 23, 28), the controller's input.
     a: Vec<f64>,
     /// V: the task values `x` (columns `value_row[i]..`).
     val: Vec<f64>,
@@ -348,7 +367,9 @@ pub struct SimData {
 /// One closed-loop run: its description and its data.
 #[derive(Clone, Debug)]
 pub struct SimState {
+    /// What the run is (fixed while it runs).
     pub model: SimModel,
+    /// What the run writes.
     pub data: SimData,
 }
 
@@ -700,7 +721,7 @@ impl SimData {
         Ok(())
     }
 
-    /// (e, e_dot, x_ddot_d, law states) => a (eqs. 23–28), and GSTA's `sigma`, `v_dot`.
+    /// (e, e_dot, x_ddot_d, law states) => a (eqs. 23–28), and GSTA's `sigma_i`, `v_dot_i`.
     fn task_accelerations(&mut self, m: &SimModel) {
         for (i, law) in m.laws.iter().enumerate() {
             let rows = self.cd.rows(i);
@@ -807,7 +828,7 @@ impl SimData {
         integrate(&m.plant, &mut self.pdata, &mut self.xi, &mut self.zeta, applied, m.dt, m.integrator, flow)
     }
 
-    /// (x_d, x, e, e_dot, a, sigma, v) => row `row` of the task columns (the current task
+    /// (x_d, x, e, e_dot, a, sigma_i, v_i) => row `row` of the task columns (the current task
     /// numbers: this update's, or the held ones between updates).
     fn record_tasks(&mut self, m: &SimModel, row: usize) {
         let rec = &mut self.rec;
