@@ -395,6 +395,15 @@ impl SimState {
                 plant.nv, estimate.nv
             )));
         }
+        if xi0.len() != plant.nq || zeta0.len() != plant.nv {
+            return Err(Error::Input(format!(
+                "xi0, zeta0: expected {} and {} numbers, got {} and {}",
+                plant.nq,
+                plant.nv,
+                xi0.len(),
+                zeta0.len()
+            )));
+        }
         let mut value_dims = Vec::with_capacity(r);
         for (i, t) in ctrl.tasks.iter().enumerate() {
             if let TaskKind::External(_) = t {
