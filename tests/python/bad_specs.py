@@ -385,6 +385,8 @@ BAD_SPECS = [
     ("frame-link-missing", _delete(["frames", 1, "link"]), E, "frames[1].link", "missing"),
     ("frame-name-duplicate-link", _set(["frames", 0, "name"], "link_2"), E, "frames[0].name", "duplicate"),
     ("frame-name-duplicate-frame", _set(["frames", 1, "name"], "frame_0"), E, "frames[1].name", "duplicate"),
+    # the fuzzer's stored "hang" (a frames list grown x40 three times): found at its first repeat
+    ("frames-grown-64000", lambda d: {**d, "frames": d["frames"] * 32_000}, E, "frames[2].name", "duplicate"),
     ("frame-rpy-short", _set(["frames", 0, "rpy"], [0.0]), E, "frames[0].rpy", None),
     ("frame-xyz-short", _set(["frames", 0, "xyz"], [1.0]), E, "frames[0].xyz", None),
     # --- thrusters

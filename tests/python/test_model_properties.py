@@ -218,6 +218,19 @@ def test_thruster_matrix_by_virtual_power(backend, seed):
         assert zeta @ B[:, j] == pytest.approx(d_inertial @ p_dot, rel=1e-12, abs=1e-12)
 
 
+def test_a_long_thruster_list_is_its_columns_repeated(backend):
+    """A document of 2,000 thrusters (4 distinct ones, 500 times over) builds, keeps them all
+    through its dict form, and its thruster matrix is the 4-thruster one tiled. (The fuzzer's
+    one "hang" was such a list grown to 512,000 entries: a cost linear in its size.)"""
+    rng, model, xi, _ = make(backend, 0, 5, n_thrusters=4)
+    d = model.to_dict()
+    d["thrusters"] = d["thrusters"] * 500
+    big = backend.from_dict(d)
+    assert big.n_thrusters == 2000
+    assert big.to_dict()["thrusters"] == d["thrusters"]
+    np.testing.assert_array_equal(big.thruster_matrix(xi), np.tile(model.thruster_matrix(xi), (1, 500)))
+
+
 @pytest.mark.parametrize("seed", SEEDS)
 def test_configuration_rate_layout(backend, seed):
     _, model, xi, zeta = make(backend, seed)

@@ -5,7 +5,7 @@
   models of ``random_models.py``), then 1-3 edits anywhere in the tree: a wrong type, NaN
   or inf, a negative or huge number, a non-SPD or asymmetric matrix, a missing or extra key,
   a duplicated, swapped or renamed entry (duplicate names, parents after children, cycles),
-  a list grown many times over, unicode.
+  a list grown many times over (to at most ``MAX_GROWN`` entries), unicode.
 - :func:`mutated_toml`: TOML text of such documents, edited as text: numbers swapped for
   ``nan``/``inf``/strings, keys renamed, lines dropped or repeated, bytes that are not UTF-8.
 - :func:`mutated_urdf`: URDF text (the BlueROV2-Alpha with its sidecar, a UUV Simulator
@@ -211,6 +211,15 @@ def _strings(doc):
     return sorted({v for _, v in _paths(doc) if isinstance(v, str)})
 
 
+#: The longest list a "grow" edit makes. Without a cap, three x40 edits of one list made
+#: 64,000 times as many entries (512,000 thrusters): both backends build that in time
+#: proportional to its size (about 40 us an entry for the reference), so such an example
+#: took over a minute and the worker's hang check fired on a cost that is only linear.
+#: 1,000 entries is still far beyond any real vehicle (``test_model_properties.py`` checks
+#: a model of 2,000 thrusters by hand).
+MAX_GROWN = 1000
+
+
 @st.composite
 def mutation(draw, doc):
     """One edit of ``doc`` (in place where possible); returns the new document."""
@@ -225,7 +234,9 @@ def mutation(draw, doc):
     if _is_matrix(node):
         ops += ["matrix", "matrix"]
     if isinstance(node, list) and node:
-        ops += ["duplicate", "swap", "grow", "truncate"]
+        ops += ["duplicate", "swap", "truncate"]
+        if 2 * len(node) <= MAX_GROWN:
+            ops.append("grow")
     if isinstance(node, str):
         ops += ["rename", "rename"]
     op = draw(st.sampled_from(ops))
@@ -286,7 +297,7 @@ def mutation(draw, doc):
         node[i], node[j] = node[j], node[i]
         return doc
     if op == "grow":
-        k = draw(st.sampled_from([2, 3, 10, 40]))
+        k = draw(st.sampled_from([k for k in (2, 3, 10, 40) if k * len(node) <= MAX_GROWN]))
         return _set(doc, path, [_copy(v) for _ in range(k) for v in node])
     if op == "truncate":
         return _set(doc, path, node[: draw(st.integers(0, len(node) - 1))])
