@@ -6,11 +6,13 @@ overrides)``) and expects a ValueError or TypeError whose message names where th
 
 from __future__ import annotations
 
+import json
 import re
 
 import pytest
 
 from uvms_osc import studies
+from uvms_osc.studies.spec import StudySpec
 
 PD = {"kind": "pd", "kp": 1.0, "kd": 1.0}
 
@@ -56,6 +58,22 @@ ERRORS = [
     ({"outputs": {"diagnostics_every": -1}}, "outputs.diagnostics_every", "integer >= 0"),
     ({"allocation": {"regularization": -1.0}}, "allocation.regularization", ">= 0"),
     ({"summary": {"notes": 3}}, "summary.notes", "expected a table"),
+    # summary notes are copied into summary.json: only what TOML and JSON both hold
+    ({"summary": {"notes": {"when": object()}}}, "summary.notes.when", "got object"),
+    ({"summary": {"notes": {"n": [1, None]}}}, "summary.notes.n[1]", "got NoneType"),
+    ({"summary": {"notes": {"a b": {"x": float("nan")}}}}, 'summary.notes."a b".x', "finite"),
+    ({"summary": {"notes": {"big": 2**64}}}, "summary.notes.big", "out of range"),
+    ({"summary": {"notes": {"t": {3: "x"}}}}, "summary.notes.t", "string keys"),
+    ({"summary": {"actuator_notes": {"layout": {1.5j: 1}}}}, "summary.actuator_notes.layout", "string keys"),
+    ({"summary": {"actuator_notes": {"layout": b"x"}}}, "summary.actuator_notes.layout", "got bytes"),
+    ({"vehicle": {"label": 3}}, "vehicle.label", "expected a string"),
+    ({"plant": {"base_link": ["x"]}}, "plant.base_link", "expected a string"),
+    ({"animation": {"title": object()}}, "animation.title", "expected a string"),
+    # per-DOF table1 factors reached numpy (the fuzzer's ragged list: "inhomogeneous shape")
+    ({"robustness": {"table1": {"added_mass": [1.0, [2.0]]}}}, "table1.added_mass[1]", "expected a number"),
+    ({"robustness": {"table1": {"added_mass": [2.0] * 3}}}, "table1.added_mass", "one factor or six"),
+    ({"robustness": {"table1": {"linear_damping": "2.0"}}}, "table1.linear_damping", "expected a number"),
+    ({"robustness": {"table1": {"quadratic_damping": [True] * 6}}}, "table1.quadratic_damping[0]", "number"),
 ]
 
 
@@ -94,3 +112,33 @@ def test_dotted_string_overrides_are_errors_by_path_too():
     with pytest.raises(ValueError, match=re.escape("run.t_finall: unknown run option")):
         studies.load("eelume", "run.t_finall=3")
     assert studies.load("eelume", ["run.t_final=3", "tasks[2].kind=joint"]).run.t_final == 3.0
+
+
+def test_a_date_in_the_notes_is_named(tmp_path):
+    """TOML has dates, JSON has none: a date in ``[summary.notes]`` could not be written to
+    summary.json (it used to be written as its repr), so loading the file says where it is."""
+    text = open(studies.shipped("eelume")).read()
+    path = tmp_path / "s.toml"
+    path.write_text(text.replace("notes = {", "notes = { when = [2026-12-17, 1], ", 1))
+    with pytest.raises(TypeError, match=re.escape("summary.notes.when[0]: expected a string, a number")):
+        studies.load(path)
+
+
+def test_plain_notes_survive_toml_json_and_the_dict_form(tmp_path):
+    """Notes of every allowed kind come back equal from the TOML file, through JSON (strict,
+    no NaN) and through ``to_dict``/``from_dict``; a tuple given in a dict becomes a list."""
+    notes = {"s": "ünï", "i": -(2**63), "f": 1.5e-300, "b": False, "l": [1, [2.0, "x"]], "t": {"u": {"v": 1}}}
+    text = open(studies.shipped("eelume")).read()
+    path = tmp_path / "s.toml"
+    inline = json.dumps(notes["t"]).replace(":", " =").replace('"u"', "u").replace('"v"', "v")
+    toml_notes = (
+        f'notes = {{ s = "ünï", i = {-(2**63)}, f = 1.5e-300, b = false, l = [1, [2.0, "x"]], t = {inline} }}'
+    )
+    start = text.index("notes = {")
+    path.write_text(text[:start] + toml_notes + text[text.index("\n", start) :], encoding="utf-8")
+    spec = studies.load(path)
+    assert spec.summary["notes"] == notes
+    assert json.loads(json.dumps(spec.summary, allow_nan=False)) == spec.summary
+    assert StudySpec.from_dict(spec.to_dict(), check=False).summary == spec.summary
+    as_tuple = studies.load("eelume", {"summary": {"notes": {"pair": (1, 2.0)}}})
+    assert as_tuple.summary["notes"]["pair"] == [1, 2.0]

@@ -257,6 +257,25 @@ DOFS = ("u", "v", "w", "p", "q", "r")
 DOF_QUANTITIES = ("added_mass", "linear_damping", "quadratic_damping")
 
 
+def _six_factors(v, path: str) -> np.ndarray:
+    """One number or six (``[u, v, w, p, q, r]``) as a 6-vector; anything else (a string, a
+    boolean, a nested or ragged list, another length) is an error naming ``path``."""
+
+    def number(x, where):
+        if isinstance(x, bool) or not isinstance(x, int | float | np.integer | np.floating):
+            raise TypeError(f"{where}: expected a number, got {x!r}")
+        return float(x)
+
+    if isinstance(v, np.ndarray) and v.ndim == 0:
+        v = v.item()
+    if isinstance(v, list | tuple | np.ndarray):
+        vals = [number(x, f"{path}[{i}]") for i, x in enumerate(v)]
+        if len(vals) not in (1, 6):
+            raise ValueError(f"{path}: expected one factor or six ([u, v, w, p, q, r]), got {len(vals)}")
+        return np.broadcast_to(np.asarray(vals), (6,))
+    return np.full(6, number(v, path))
+
+
 @dataclass(frozen=True)
 class DofFactors:
     """Table-1-style coefficients of any vehicle: per quantity and degree of freedom, a factor
@@ -286,7 +305,7 @@ class DofFactors:
         for q, v in items:
             if q not in DOF_QUANTITIES:
                 raise ValueError(f"table1.{q}: unknown quantity (known: {', '.join(DOF_QUANTITIES)})")
-            vec = np.broadcast_to(np.asarray(v, dtype=float), (6,))
+            vec = _six_factors(v, f"table1.{q}")
             if not np.all(np.isfinite(vec)) or np.any(vec <= 0.0):
                 raise ValueError(f"table1.{q}: expected positive finite factors, got {v!r}")
             norm.append((q, tuple(float(x) for x in vec)))

@@ -15,7 +15,10 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import json
+import math
 import os
+import re
 import sys
 from collections.abc import Mapping, Sequence
 from importlib import resources
@@ -206,6 +209,45 @@ def _string(value: Any, path: str) -> str:
     return value
 
 
+_PLAIN_KEY = re.compile(r"[A-Za-z0-9_-]+")
+_INT64 = (-(2**63), 2**63 - 1)
+
+
+def _key_path(path: str, key: str) -> str:
+    """``path.key``; a key that is not a bare TOML key is quoted (``summary.notes."a b"``)."""
+    return f"{path}.{key}" if _PLAIN_KEY.fullmatch(key) else f"{path}.{json.dumps(key)}"
+
+
+def _plain_value(value: Any, path: str) -> Any:
+    """``value`` as data that both TOML and ``summary.json`` hold: a string, a boolean, an
+    integer of 64 bits, a finite float, or an array or a table (string keys) of those; a
+    tuple becomes a list. Anything else (None, a date, an object) is a TypeError, a value out
+    of range a ValueError, each naming its path (``summary.notes.when[2]``)."""
+    if isinstance(value, bool | str):
+        return value
+    if isinstance(value, int):
+        if not _INT64[0] <= value <= _INT64[1]:
+            raise ValueError(f"{path}: integer out of range (a 64-bit integer), got {value}")
+        return int(value)
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise ValueError(f"{path}: expected a finite number (summary.json is JSON), got {value!r}")
+        return float(value)
+    if isinstance(value, list | tuple):
+        return [_plain_value(v, f"{path}[{i}]") for i, v in enumerate(value)]
+    if isinstance(value, Mapping):
+        out = {}
+        for k, v in value.items():
+            if not isinstance(k, str):
+                raise TypeError(f"{path}: expected string keys, got {k!r}")
+            out[k] = _plain_value(v, _key_path(path, k))
+        return out
+    raise TypeError(
+        f"{path}: expected a string, a number, a boolean, an array or a table "
+        f"(what TOML and summary.json both hold), got {type(value).__name__}"
+    )
+
+
 def _model_table(value: Any, path: str, base_dir: str | None, defaults: dict) -> dict:
     t = _fill(value, defaults, path)
     given = [k for k in ("model", "urdf") if t.get(k) is not None]
@@ -218,6 +260,9 @@ def _model_table(value: Any, path: str, base_dir: str | None, defaults: dict) ->
             t[k] = resolve_path(_string(t[k], f"{path}.{k}"), base_dir)
             if not os.path.exists(open_path(t[k])):
                 raise ValueError(f"{path}.{k}: no such file {t[k]!r}")
+    for k in ("base_link", "label"):
+        if t.get(k) is not None:
+            _string(t[k], f"{path}.{k}")
     return t
 
 
@@ -545,10 +590,12 @@ def _validate(data: dict, base_dir: str | None, source: str | None) -> StudySpec
     anim["every_s"] = _number(anim["every_s"], "animation.every_s", 0.0)
     if anim["box"] is not None:
         anim["box"] = _vector(anim["box"], "animation.box", 3)
+    if anim["title"] is not None:
+        _string(anim["title"], "animation.title")
 
     summary = _fill(data.get("summary", {}), DEFAULTS["summary"], "summary")
     for k in ("notes", "actuator_notes"):
-        summary[k] = _table(summary[k], f"summary.{k}")
+        summary[k] = _plain_value(_table(summary[k], f"summary.{k}"), f"summary.{k}")
 
     outputs = _fill(data.get("outputs", {}), DEFAULTS["outputs"], "outputs")
     d = outputs["diagnostics_every"]

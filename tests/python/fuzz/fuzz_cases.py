@@ -253,8 +253,11 @@ def study_file(form: str, payload):
         spec = studies.load(_tmpfile("study.toml", payload))
     import json
 
-    def plain(d):  # free-form values (summary notes) may be any object: compare their types
-        return json.dumps(d, sort_keys=True, default=lambda o: type(o).__name__)
+    def plain(d):  # a valid study is plain data (summary.notes too): JSON holds all of it
+        try:
+            return json.dumps(d, sort_keys=True)
+        except (TypeError, ValueError) as e:
+            raise AssertionError(f"a study's to_dict is not plain data: {e}") from None
 
     again = StudySpec.from_dict(spec.to_dict(), check=False)
     assert plain(again.to_dict()) == plain(spec.to_dict()), "a study's to_dict does not round-trip"

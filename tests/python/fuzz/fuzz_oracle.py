@@ -64,5 +64,6 @@ def assert_clean(outcome, allowed=("ValueError", "TypeError", "KeyError"), where
     assert not ("RuntimeError" in names and "internal error" in message), f"{label}a caught panic: {message}"
     assert any(a in names for a in allowed), f"{label}{names[0]} is not one of {allowed}: {message}\n{detail}"
     if where is not None:
-        assert where(message), f"{label}the message does not say where ({where.__doc__}): {message!r}"
+        says = f"{label}the message does not say where ({where.__doc__}): {message!r}\n{detail}"
+        assert where(message), says
     return "raised"
