@@ -120,6 +120,16 @@ def matrix_to_rpy(R: np.ndarray) -> np.ndarray:
     return np.array([roll, pitch, yaw])
 
 
+def _eigvalsh(A: np.ndarray, what: str) -> np.ndarray:
+    """The eigenvalues of the symmetric ``A`` (ascending); a matrix that is not finite (finite
+    entries can overflow when links merge) is a ModelError naming ``what``, not numpy's
+    LinAlgError "Eigenvalues did not converge"."""
+    A = np.asarray(A, dtype=float)
+    if not np.all(np.isfinite(A)):
+        raise _fail(f"{what} is not finite (entries {A.tolist()})")
+    return np.linalg.eigvalsh(A)
+
+
 def _principal_axes(I_c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(moments, R)`` with ``I_c = R diag(moments) R^T`` and ``det R = +1``."""
     moments, R = np.linalg.eigh(0.5 * (I_c + I_c.T))
@@ -798,7 +808,7 @@ def _uuv_model(
         bp = r**2 + L**2
         Ma[4, 4] = -0.2 * mass * bm**2 * (alpha - beta) / (2.0 * bm - bp * (alpha - beta))
         Ma[5, 5] = Ma[4, 4]
-        if np.min(np.linalg.eigvalsh(0.5 * (Ma + Ma.T))) < 0.0:
+        if np.min(_eigvalsh(0.5 * (Ma + Ma.T), f"{mwhere}: the spheroid added mass")) < 0.0:
             raise _fail(
                 f"{mwhere}: the plugin's spheroid formulas give a negative added mass for radius {r:g}, "
                 f"length {L:g} (diagonal {np.diag(Ma).tolist()}); give the link a 'fossen' model instead"
@@ -835,7 +845,7 @@ def _uuv_hydro_from_plugin(
                     "given, we use its symmetric part (a kinetic energy has no antisymmetric part)"
                 )
             M_A = 0.5 * (M_A + M_A.T)
-        eig = np.linalg.eigvalsh(M_A)
+        eig = _eigvalsh(M_A, f"{where}.added_mass")
         if eig[-1] <= 0.0 and eig[0] < 0.0:
             raise _fail(
                 f"{where}.added_mass: negative definite; UUV Simulator takes the positive M_A "
@@ -967,7 +977,7 @@ def _read_gz_hydro(plugin: ET.Element, bodies: dict[str, _Body], warnings: list[
         if np.any(M_A - M_A.T):
             warnings.append(f"{where}: the added-mass tags are not symmetric; we use the symmetric part")
             M_A = 0.5 * (M_A + M_A.T)
-        eig = np.linalg.eigvalsh(M_A)
+        eig = _eigvalsh(M_A, f"{where}: the added-mass tags' matrix")
         if eig[0] < -1e-9 * max(1.0, float(np.max(np.abs(eig)))):
             raise _fail(
                 f"{where}: the added-mass tags (xDotU, ...) give a matrix that is not negative "
@@ -1322,10 +1332,15 @@ def _ode_offsets(
     return out
 
 
-def _check_inertia(name: str, mass: float, I_c: np.ndarray, members: list[str]) -> None:
-    what = (
+def _merged_link(name: str, members: list[str]) -> str:
+    """``link 'base'`` or ``link 'base' (with foam, arm_base merged in)``, for messages."""
+    return (
         f"link {name!r}" if len(members) == 1 else f"link {name!r} (with {', '.join(members[1:])} merged in)"
     )
+
+
+def _check_inertia(name: str, mass: float, I_c: np.ndarray, members: list[str]) -> None:
+    what = _merged_link(name, members)
     if mass <= 0.0:
         raise _fail(
             f"{what}: no mass; a link moved by a joint (or the base) needs an <inertial> with a positive "
@@ -1334,9 +1349,9 @@ def _check_inertia(name: str, mass: float, I_c: np.ndarray, members: list[str]) 
             "joint "
             "fixed, or a revolute joint with lower == upper"
         )
-    moments = np.linalg.eigvalsh(I_c)
+    moments = _eigvalsh(I_c, f"{what}: inertia")
     scale = max(1e-300, float(abs(moments[2])))
-    if moments[0] <= 0.0:
+    if moments[0] <= 1e-12 * abs(moments[2]):  # the models' MOMENT_TOL (uvms_osc.reference.model)
         raise _fail(
             f"{what}: inertia is not positive definite (principal moments {moments.tolist()}); give it a "
             "positive inertia, or weld it (a fixed joint, or a revolute joint with lower == upper)"
@@ -1717,7 +1732,7 @@ def parse_urdf(
         members = list(cluster.members)
         _check_inertia(rep, lumped["mass"], lumped.get("inertia", np.zeros((3, 3))), members)
         if lumped["added_mass"] is not None:
-            eig = np.linalg.eigvalsh(lumped["added_mass"])
+            eig = _eigvalsh(lumped["added_mass"], f"{_merged_link(rep, members)}: added mass")
             if eig[0] < -_TOL * max(1.0, float(np.max(np.abs(eig)))):
                 raise _fail(
                     f"link {rep!r}: added mass is not positive semi-definite (eigenvalues {eig.tolist()})"

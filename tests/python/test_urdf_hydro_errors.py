@@ -403,3 +403,18 @@ def test_sidecar_file_not_utf8_is_a_model_error(tmp_path):
     path.write_bytes(b"fluid_density = 1000.0\n# \xff\n")
     with pytest.raises(uvms_osc.ModelError, match=r"^hydro\.toml: not valid UTF-8"):
         urdf.parse_urdf(ARM, path)
+
+
+@pytest.mark.parametrize("backend", [uvms_osc.Model, reference.Model], ids=["rust", "reference"])
+def test_added_mass_that_overflows_when_links_merge_names_the_link(backend):
+    """Found by the fuzzer: a sidecar added mass of 1e308 on the BlueROV2's base_link is
+    finite, but moving the merged links' added masses to the base (foam, arm base) overflows
+    to inf and NaN, and numpy's eigvalsh raised LinAlgError "Eigenvalues did not converge"."""
+    from uvms_osc.vehicles import bluerov2_alpha
+
+    side = bluerov2_alpha.sidecar()
+    side["links"]["base_link"]["added_mass"] = [6.36, 1e308, 18.68, 0.189, 0.135, 0.222]
+    with pytest.raises(
+        uvms_osc.ModelError, match=r"^link 'base_link' \(with .*merged in\): added mass is not finite"
+    ):
+        backend.from_urdf(bluerov2_alpha.urdf_path(), side)
