@@ -43,6 +43,10 @@ ERRORS = [
     ({"run": {"dtt": 0.1}}, "run.dtt", "unknown run option"),
     ({"run": {"integrator": "rk5"}}, "run", "integrator"),
     ({"vehicle": {"model": "nope.toml"}}, "vehicle.model", "no such file"),
+    # found by the fuzzer: "" (or any directory) passed the exists() check, then open() raised
+    # IsADirectoryError naming no key
+    ({"vehicle": {"model": ""}}, "vehicle.model", "is a directory, not a file"),
+    ({"plant": {"model": "."}}, "plant.model", "is a directory, not a file"),
     ({"vehicle": {"colour": "red"}}, "vehicle.colour", "unknown key"),
     ({"vehicle": {"hydrodynamics": "x.toml"}}, "vehicle.hydrodynamics", "only with urdf"),
     ({"plant": {"seed": "x"}}, "plant.seed", "integer"),

@@ -260,6 +260,8 @@ def _model_table(value: Any, path: str, base_dir: str | None, defaults: dict) ->
             t[k] = resolve_path(_string(t[k], f"{path}.{k}"), base_dir)
             if not os.path.exists(open_path(t[k])):
                 raise ValueError(f"{path}.{k}: no such file {t[k]!r}")
+            if os.path.isdir(open_path(t[k])):
+                raise ValueError(f"{path}.{k}: {t[k]!r} is a directory, not a file")
     for k in ("base_link", "label"):
         if t.get(k) is not None:
             _string(t[k], f"{path}.{k}")
