@@ -159,7 +159,9 @@ impl Model {
             let ev = SymmetricEigen::new(I_c).eigenvalues;
             let (a, b, c) = (ev[0], ev[1], ev[2]);
             let scale = a.abs().max(b.abs()).max(c.abs()).max(f64::MIN_POSITIVE);
-            if a.min(b).min(c) <= 0.0 {
+            // The smallest moment must be resolved: above 1e-12 of the largest (as the reference's
+            // MOMENT_TOL); below it the solvers disagree even on its sign.
+            if a.min(b).min(c) <= 1e-12 * scale {
                 return Err(Error::model(
                     format!("{p}.inertia"),
                     format!("not positive definite (principal moments {a:.6e}, {b:.6e}, {c:.6e})"),

@@ -190,8 +190,10 @@ fn map<'a>(v: &'a Value, path: &str, allowed: &[&str]) -> Result<&'a [(String, V
         Value::Map(items) => {
             for (k, _) in items {
                 if !allowed.contains(&k.as_str()) {
-                    // A key that would not read as one path component is quoted.
-                    let odd = k.is_empty() || k.contains(|c: char| c.is_whitespace() || ".[]:\"".contains(c));
+                    // A key that would not read as one path component is quoted: empty, or
+                    // with whitespace, a control character (escaped) or a path character.
+                    let odd = k.is_empty()
+                        || k.contains(|c: char| c.is_whitespace() || c.is_control() || ".[]:\"".contains(c));
                     let key = if odd { format!("{k:?}") } else { k.clone() };
                     return Err(Error::model(
                         format!("{path}.{key}"),

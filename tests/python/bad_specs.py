@@ -84,6 +84,9 @@ BAD_SPECS = [
     ("top-empty-key", _set([""], 1.0), E, 'model."": unknown field', None),
     ("link-key-with-space", _set(["links", 1, "a b"], 1.0), E, 'links[1]."a b": unknown field', None),
     ("damping-key-with-dot", _set(["links", 1, "damping", "C.d"], 1.0), E, 'links[1].damping."C.d"', None),
+    # a control character (the fuzzer's "\x1f": Python's isspace, not Rust's is_whitespace)
+    ("top-key-control-char", _set(["\x1f"], 1.0), E, 'model."', r"^model\.\"\\u\S*\": unknown field"),
+    ("link-key-control-char", _set(["links", 1, "a\x00b"], 1.0), E, 'links[1]."a', "unknown field"),
     ("gravity-short", _set(["gravity"], [0.0, 0.0]), E, "gravity", None),
     ("gravity-nan", _set(["gravity"], [0.0, 0.0, math.nan]), E, "gravity", None),
     ("gravity-string", _set(["gravity"], "down"), E, "gravity", None),
@@ -177,6 +180,30 @@ BAD_SPECS = [
         None,
     ),
     ("inertia-not-pd", _set(["links", 3, "inertia"], NOT_PD), E, "links[3].inertia", "positive definite"),
+    # found by the fuzzer (TOML): a smallest principal moment of -1.1e-37 next to 9e-5, below
+    # what an eigenvalue solver resolves; the reference (LAPACK) saw it negative, the core
+    # (nalgebra) positive. Both now refuse a moment under 1e-12 of the largest.
+    (
+        "inertia-moment-below-resolution",
+        _set(
+            ["links", 1, "inertia"],
+            [
+                [3.88e-305, 0, -3.1241964493048125e-21],
+                [0, 8.9822e-05, 0],
+                [-3.1241964493048125e-21, 0, 8.9822e-05],
+            ],
+        ),
+        E,
+        "links[1].inertia",
+        "positive definite",
+    ),
+    (
+        "inertia-moment-1e-14-of-the-largest",
+        _set(["links", 1, "inertia"], [[1e-14, 0, 0], [0, 1.0, 0], [0, 0, 1.0]]),
+        E,
+        "links[1].inertia",
+        "positive definite",
+    ),
     (
         "inertia-singular",
         _set(["links", 3, "inertia"], [[0.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0]]),

@@ -32,6 +32,7 @@ import json
 import math
 import os
 import sys
+import unicodedata
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -71,6 +72,11 @@ __all__ = ["Model", "ModelError"]
 SYMMETRY_TOL = 1e-9
 #: Tolerance on ``| |axis| - 1 |`` for joint axes and thruster directions.
 UNIT_TOL = 1e-6
+#: A rotational inertia's smallest principal moment must exceed this fraction of its largest:
+#: below it an eigenvalue solver cannot tell the moment from zero or from a negative number
+#: (its error is a few ulp of the largest moment), and the core's (nalgebra) and LAPACK's
+#: answers differ in sign. Found by the fuzzer: moments -1.1e-37 and 9e-5.
+MOMENT_TOL = 1e-12
 
 
 # ModelError is the core's (a ValueError whose message starts with the field path, e.g.
@@ -165,6 +171,11 @@ _SLENDER_KEYS = ("radius", "length", "C_d1", "C_d4", "C_dC", "C_dL", "beta", "ga
 _DIAGONAL_KEYS = ("linear", "quadratic")
 
 
+def _odd_key_char(c: str) -> bool:
+    """Whitespace, a control character or a path character: the key is quoted in a path."""
+    return c.isspace() or unicodedata.category(c) == "Cc" or c in '.[]:"'
+
+
 def _check_keys(d: Any, allowed: set, path: str) -> None:
     if not isinstance(d, Mapping):
         raise ModelError(f"{path}: expected a table (dict), got {type(d).__name__}")
@@ -172,7 +183,7 @@ def _check_keys(d: Any, allowed: set, path: str) -> None:
         if key not in allowed:
             expected = ", ".join(sorted(allowed))
             # a key that would not read as one path component is quoted (as the core does)
-            odd = not isinstance(key, str) or key == "" or any(c.isspace() or c in '.[]:"' for c in key)
+            odd = not isinstance(key, str) or key == "" or any(_odd_key_char(c) for c in key)
             shown = json.dumps(key, ensure_ascii=False) if odd and isinstance(key, str) else key
             raise ModelError(f"{path}.{shown}: unknown field (expected one of: {expected})")
 
@@ -269,7 +280,7 @@ def _rotational_inertia(value: Any, path: str) -> np.ndarray:
     """Symmetric positive definite, principal moments obeying the triangle inequality."""
     I_c = _symmetric(value, 3, path)
     moments = np.linalg.eigvalsh(I_c)  # ascending
-    if moments[0] <= 0.0:
+    if moments[0] <= MOMENT_TOL * abs(moments[2]):
         raise ModelError(f"{path}: not symmetric positive definite (principal moments {moments.tolist()})")
     scale = max(1.0, float(moments[2]))
     if moments[0] + moments[1] < moments[2] - SYMMETRY_TOL * scale:
