@@ -22,6 +22,11 @@ markdown_extensions:
   - pymdownx.superfences
   - pymdownx.highlight
 
+# Fails the build on a docstring section that is not numpy style (the one-line
+# "name : description" form parses silently as a type that is a sentence).
+hooks:
+  - .ci/docstring_sections.py
+
 plugins:
   - search
   - mkdocstrings:

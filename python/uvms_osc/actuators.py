@@ -47,16 +47,24 @@ class Allocation:
 
     Attributes
     ----------
-    u : (n_actuators,) commands within the limits: thrusts (N), then joint torques (N m).
-    tau : (nv,) the realized generalized force ``A u``.
-    residual : (nv,) ``A u - tau_requested``.
-    saturated : (n_actuators,) bool, the command is held at a finite limit.
-    cost : the objective ``||W^(1/2) residual||^2 + regularization ||u||^2``.
-    iterations : least-squares solves the active-set method took.
-    converged : the optimality (KKT) conditions hold; False only if the iteration cap was
-        hit, and ``u`` is then within the limits but possibly suboptimal.
-    level_costs : with ``jacobians`` given to ``allocate``: per level of the prioritized
-        problem, ``||G_k u - g_k||^2`` at ``u``: the squared acceleration miss of each task,
+    u : numpy.ndarray, shape (n_actuators,)
+        Commands within the limits: thrusts (N), then joint torques (N m).
+    tau : numpy.ndarray, shape (nv,)
+        The realized generalized force ``A u``.
+    residual : numpy.ndarray, shape (nv,)
+        ``A u - tau_requested``.
+    saturated : numpy.ndarray of bool, shape (n_actuators,)
+        The command is held at a finite limit.
+    cost : float
+        The objective ``||W^(1/2) residual||^2 + regularization ||u||^2``.
+    iterations : int
+        Least-squares solves the active-set method took.
+    converged : bool
+        The optimality (KKT) conditions hold; False only if the iteration cap was hit, and
+        ``u`` is then within the limits but possibly suboptimal.
+    level_costs : numpy.ndarray or None
+        With ``jacobians`` given to ``allocate``: per level of the prioritized problem,
+        ``||G_k u - g_k||^2`` at ``u``: the squared acceleration miss of each task,
         ``||J_i M^-1 (A u - tau)||^2``, then the flat cost (``cost``). ``None`` otherwise.
     """
 

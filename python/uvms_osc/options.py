@@ -83,6 +83,8 @@ class RunOptions:
     transition_width : float, sequence of float, or None
         The smooth transition's relative band widths; None is the controller's default.
 
+    Notes
+    -----
     A loop handed a ready controller checks the three rank fields against it when they are
     set (:meth:`check_controller`): a run never silently uses other rank settings than the
     ones it was asked for.

@@ -380,49 +380,72 @@ def simulate(
 
     Parameters
     ----------
-    plant : the true model (``forward_dynamics``; ``step`` used if present).
-    controller : ``compute(xi, zeta, accelerations) -> ControlOutput``.
-    task_laws : one :class:`~uvms_osc.control.TaskLaw` per task (reset at the start).
-    references : one trajectory per task: a callable ``t -> reference`` or a constant
-        reference value.
-    xi0, zeta0 : initial state.
-    integrator : ``"euler"`` (the paper), ``"rk4"``, ``"euler_exp"`` or ``"implicit"``
-        (linearly implicit in the damping, for stiff hydrodynamics; docs/design.md).
-    tasks : the task objects (default ``controller.tasks``), used for errors and logs.
-    diagnostics : if a positive integer ``k``, record the disturbance decomposition of
-        eqs. (21)-(22) every ``k`` steps (:mod:`uvms_osc.diagnostics`).
-    progress : optional callable ``progress(step, n_steps)``.
-    current : the sea current the plant moves in (the controller does not know it): None
-        (still water), a constant inertial velocity (3,), a dict of
+    plant : Model
+        The true model (``forward_dynamics``; ``step`` used if present).
+    controller : object
+        Anything with ``compute(xi, zeta, accelerations) -> ControlOutput``.
+    task_laws : sequence of uvms_osc.control.TaskLaw
+        One law per task (reset at the start).
+    references : sequence
+        One trajectory per task: a callable ``t -> reference`` or a constant reference value.
+    xi0, zeta0 : array_like, shapes (nq,) and (nv,)
+        The initial state.
+    t_final, dt : float
+        The simulated time and the integration step, s (:class:`uvms_osc.RunOptions`).
+    integrator : str
+        ``"euler"`` (the paper), ``"rk4"``, ``"euler_exp"`` or ``"implicit"`` (linearly
+        implicit in the damping, for stiff hydrodynamics; docs/design.md).
+    tasks : sequence of tasks, optional
+        The task objects (default ``controller.tasks``), used for errors and logs.
+    diagnostics : int
+        If a positive integer ``k``, record the disturbance decomposition of eqs. (21)-(22)
+        every ``k`` steps (:mod:`uvms_osc.diagnostics`).
+    progress : callable, optional
+        Called as ``progress(step, n_steps)``.
+    current : None, array_like (3,), dict or callable
+        The sea current the plant moves in (the controller does not know it): None (still
+        water), a constant inertial velocity (3,), a dict of
         :func:`uvms_osc.currents.current_from_spec`, or a callable ``t -> (v_c, a_c)``
         (:mod:`uvms_osc.currents`). Evaluated at the start of each step and held over it.
-    allocator : optional :class:`~uvms_osc.ThrusterAllocator` (on the controller's model):
-        real actuators between the controller and the plant, with the plant's actuator lags
-        and limits (step 4 of the module docstring). ``None`` applies ``tau`` directly.
-        With ``allocator.priority == "tasks"`` the controller must be the Rust one (its
-        output carries the task Jacobians and ``M^-1`` the allocation needs).
-    control_dt : the control period, an integer multiple of ``dt`` (None: ``dt``). Steps 1-4
-        run every ``control_dt`` (a GSTA integrator advances by ``control_dt``) and their
+    allocator : uvms_osc.ThrusterAllocator, optional
+        On the controller's model: real actuators between the controller and the plant,
+        with the plant's actuator lags and limits (step 4 of the module docstring). ``None``
+        applies ``tau`` directly. With ``allocator.priority == "tasks"`` the controller must
+        be the Rust one (its output carries the task Jacobians and ``M^-1`` the allocation
+        needs).
+    control_dt : float, optional
+        The control period, s, an integer multiple of ``dt`` (None: ``dt``). Steps 1-4 run
+        every ``control_dt`` (a GSTA integrator advances by ``control_dt``) and their
         ``tau`` (or thruster command) is held in between; the actuator lag and the plant
         integrate every ``dt``.
-    record : ``"control"`` (default) one recorded row per control update, ``"step"`` one per
+    record : str
+        ``"control"`` (default) one recorded row per control update, ``"step"`` one per
         integration step (the task numbers, ``tau`` and the command of a step between two
         updates are the last update's; the state and the actuators' output are the step's).
-    options : a :class:`uvms_osc.RunOptions`; every keyword argument given above (``t_final``,
-        ``dt``, ``integrator``, ``current``, ``allocator``, ``control_dt``, ``record``, ``faults``,
-        ``tell_allocator``, ``command_stage``)
-        overrides its field (:func:`uvms_osc.options.resolve`).
-    faults : optional sequence of :class:`~uvms_osc.ThrusterFault` (needs an allocator): from
-        each fault's time the plant's thruster is dead, stuck or weak. Faults act on the
-        plant, so they are applied at every integration step (``dt``).
-    tell_allocator : whether the allocator solves within the faulted limits (True) or keeps
-        allocating to the nominal ones (False); the allocator learns of a fault at the first
-        control update at or after it.
-    command_stage : what is sent to the lagged actuators, one of
+    options : uvms_osc.RunOptions, optional
+        The run's settings; every keyword argument given above (``t_final``, ``dt``,
+        ``integrator``, ``current``, ``allocator``, ``control_dt``, ``record``, ``faults``,
+        ``tell_allocator``, ``command_stage``) overrides its field
+        (:func:`uvms_osc.options.resolve`).
+    faults : sequence of uvms_osc.ThrusterFault, optional
+        Needs an allocator: from each fault's time the plant's thruster is dead, stuck or
+        weak. Faults act on the plant, so they are applied at every integration step
+        (``dt``).
+    tell_allocator : bool
+        Whether the allocator solves within the faulted limits (True) or keeps allocating to
+        the nominal ones (False); the allocator learns of a fault at the first control
+        update at or after it.
+    command_stage : str
+        What is sent to the lagged actuators, one of
         :data:`uvms_osc.actuators.COMMAND_STAGES` (``"hold"``: the allocation itself). It
         runs at control updates; ``"lag_inverse"`` and ``"lag_allocate"`` invert the lag over
         the hold interval ``control_dt`` (the command held for ``control_dt / dt`` steps of
         the exact discrete lag).
+
+    Returns
+    -------
+    SimulationResult
+        The recorded run.
     """
     opts = resolve(
         options,

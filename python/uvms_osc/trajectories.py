@@ -190,10 +190,13 @@ class MinJerkWaypoints:
 
     Parameters
     ----------
-    times : (K,) strictly increasing times, s.
-    positions : (K, 3) inertial positions, m.
-    attitudes : (K, 4) frame-to-inertial quaternions (scalar first), or (K, 3) roll-pitch-yaw
-        angles with ``R = Rz(yaw) Ry(pitch) Rx(roll)``, rad; ``None`` keeps the identity.
+    times : array_like, shape (K,)
+        Strictly increasing times, s.
+    positions : array_like, shape (K, 3)
+        Inertial positions, m.
+    attitudes : array_like, shape (K, 4) or (K, 3), optional
+        Frame-to-inertial quaternions (scalar first), or roll-pitch-yaw angles with
+        ``R = Rz(yaw) Ry(pitch) Rx(roll)``, rad; ``None`` keeps the identity.
     """
 
     def __init__(self, times: ArrayLike, positions: ArrayLike, attitudes: ArrayLike | None = None) -> None:

@@ -11,6 +11,8 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
+import pytest
+
 import uvms_osc._core as core
 
 STUB = Path(__file__).resolve().parents[2] / "python" / "uvms_osc" / "_core.pyi"
@@ -43,3 +45,37 @@ def test_the_stub_documents_what_the_compiled_module_has():
         for part in name.split("."):
             assert hasattr(obj, part), f"_core.pyi documents {name}, which uvms_osc._core lacks"
             obj = getattr(obj, part)
+
+
+def _sections_check():
+    import importlib.util
+
+    pytest.importorskip("griffe")  # the docs extra (mkdocstrings' parser); CI installs it
+    path = STUB.parents[2] / ".ci" / "docstring_sections.py"
+    spec = importlib.util.spec_from_file_location("docstring_sections", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_docstring_sections_are_numpy_style():
+    """What ``make docs`` checks (its mkdocs hook): griffe's numpy parser reads every entry
+    of every section as ``name : type`` with a description."""
+    check = _sections_check()
+    assert check.findings() == []
+
+
+@pytest.mark.parametrize(
+    "doc, problem",
+    [
+        ("Parameters\n----------\nxi : the state (nq,).\n", "no description"),
+        ("Parameters\n----------\nxi : the state, m\n    continued.\n", "reads as prose"),
+        ("Attributes\n----------\nu : float\n    Thrust.\n\nThe rest is prose.\n", "no description"),
+    ],
+)
+def test_the_sections_check_catches_the_one_line_form(doc, problem):
+    check = _sections_check()
+    found = check.docstring_findings(doc)
+    assert found and problem in found[0], found
+    good = "Parameters\n----------\nxi : numpy.ndarray, shape (nq,)\n    The state.\n"
+    assert check.docstring_findings(good) == []

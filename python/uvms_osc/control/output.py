@@ -17,22 +17,28 @@ class ControlOutput:
 
     Attributes
     ----------
-    tau : (nv,) generalized force ``tau = sum_i N_i tau_i + n`` (eq. 18).
-    task_torques : list of (nv,) ``tau_i`` (eq. 17), before projection by ``N_i``.
-    projectors : list of (nv, nv) ``N_i`` (eq. 9); ``N_1 = I``.
-    task_inertias : list of (dim_i, dim_i) ``Lambda_i`` (eq. 11), inverted on the kept
-        eigen-directions only.
-    ranks : list of int ``m_i``, the number of kept eigenvalues of ``Phi_i``.
-    controllable_bases : list of (dim_i, m_i) orthonormal kept eigenvectors of
-        ``Phi_i = J_i M^-1 N_i J_i^T``, ordered by decreasing eigenvalue. Eigenvectors are
-        defined up to sign (and rotation within repeated eigenvalues); compare
-        ``U U^T`` across implementations, not ``U``.
-    eigenvalues : list of (dim_i,) all eigenvalues of ``Phi_i``, decreasing (optional;
-        ``None`` if an implementation does not report them).
-    transition_weights : list of (m_i,) the weight of each controllable basis vector in
-        ``Lambda_i``: all 1 with the hard rank transition; with the smooth one, the blend
-        weight in ``(0, 1]`` (1 once the eigenvalue is above ``eps_i (1 + width)``). ``None``
-        if an implementation does not report them.
+    tau : numpy.ndarray, shape (nv,)
+        The generalized force ``tau = sum_i N_i tau_i + n`` (eq. 18).
+    task_torques : list of numpy.ndarray, shapes (nv,)
+        ``tau_i`` (eq. 17), before projection by ``N_i``.
+    projectors : list of numpy.ndarray, shapes (nv, nv)
+        ``N_i`` (eq. 9); ``N_1 = I``.
+    task_inertias : list of numpy.ndarray, shapes (dim_i, dim_i)
+        ``Lambda_i`` (eq. 11), inverted on the kept eigen-directions only.
+    ranks : list of int
+        ``m_i``, the number of kept eigenvalues of ``Phi_i``.
+    controllable_bases : list of numpy.ndarray, shapes (dim_i, m_i)
+        Orthonormal kept eigenvectors of ``Phi_i = J_i M^-1 N_i J_i^T``, ordered by
+        decreasing eigenvalue. Eigenvectors are defined up to sign (and rotation within
+        repeated eigenvalues); compare ``U U^T`` across implementations, not ``U``.
+    eigenvalues : list of numpy.ndarray or None
+        Shapes (dim_i,): all eigenvalues of ``Phi_i``, decreasing (``None`` if an implementation does not
+        report them).
+    transition_weights : list of numpy.ndarray or None
+        Shapes (m_i,): the weight of each controllable basis vector in ``Lambda_i``: all 1 with the hard
+        rank transition; with the smooth one, the blend weight in ``(0, 1]`` (1 once the
+        eigenvalue is above ``eps_i (1 + width)``). ``None`` if an implementation does not
+        report them.
     """
 
     tau: np.ndarray

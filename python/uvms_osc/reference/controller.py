@@ -82,14 +82,19 @@ class TaskPriorityController:
 
     Parameters
     ----------
-    model_estimate : the controller's model (``mass_matrix``, ``bias_forces`` and the
-        kinematics the tasks call).
-    tasks : sequence of :class:`~uvms_osc.tasks.Task`, highest priority first.
-    rank_threshold : ``eps_i``, a float for every task or one per task (see the module
-        docstring for its meaning and units).
-    rank_transition : ``"hard"`` (the paper's threshold) or ``"smooth"`` (module docstring).
-    transition_width : the smooth blend runs from ``eps_i`` to ``eps_i (1 + width_i)``; a
-        float for every task or one per task.
+    model_estimate : Model
+        The controller's model (``mass_matrix``, ``bias_forces`` and the kinematics the
+        tasks call).
+    tasks : sequence of uvms_osc.tasks.Task
+        Highest priority first.
+    rank_threshold : float or sequence of float
+        ``eps_i``, one float for every task or one per task (see the module docstring for
+        its meaning and units).
+    rank_transition : str
+        ``"hard"`` (the paper's threshold) or ``"smooth"`` (module docstring).
+    transition_width : float or sequence of float
+        The smooth blend runs from ``eps_i`` to ``eps_i (1 + width_i)``; one float for every
+        task or one per task.
     """
 
     def __init__(
