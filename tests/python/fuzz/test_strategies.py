@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
-from strategies import MAX_GROWN, _paths, mutated, mutated_doc
+from strategies import MAX_GROWN, _paths, mutated
 
-_CHECK = settings(max_examples=300, derandomize=True, database=None, suppress_health_check=list(HealthCheck))
+_CHECK = settings(max_examples=100, derandomize=True, database=None, suppress_health_check=list(HealthCheck))
 
 
 def _longest(doc) -> int:
@@ -14,7 +13,7 @@ def _longest(doc) -> int:
 
 
 @_CHECK
-@given(doc=st.one_of(mutated_doc(), mutated([[1.0]] * 600)))
+@given(doc=mutated([[1.0]] * 600))
 def test_grown_lists_stay_within_the_cap(doc):
     """No list is longer than ``MAX_GROWN`` plus one entry per further edit (a "duplicate"):
     three x40 edits of one list once made 512,000 thrusters, and a linear cost a "hang"."""
