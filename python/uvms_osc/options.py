@@ -20,6 +20,8 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+from ._paths import key_path
+
 __all__ = ["RunOptions", "RECORDS", "resolve"]
 
 #: What a loop records: ``"control"`` one row per control update (every ``control_dt``), or
@@ -253,9 +255,11 @@ class RunOptions:
         if not isinstance(data, Mapping):
             raise TypeError(f"{path}: expected a table of run options, got {type(data).__name__}")
         names = {f.name for f in dataclasses.fields(cls)} - {"allocator"}
-        unknown = sorted(set(data) - names)
+        unknown = sorted(set(data) - names, key=str)
         if unknown:
-            raise ValueError(f"{path}.{unknown[0]}: unknown run option (known: {', '.join(sorted(names))})")
+            raise ValueError(
+                f"{key_path(path, unknown[0])}: unknown run option (known: {', '.join(sorted(names))})"
+            )
         missing = [k for k in ("dt", "t_final") if k not in data]
         if missing:
             raise ValueError(f"{path}.{missing[0]}: required")

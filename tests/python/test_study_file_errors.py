@@ -19,6 +19,15 @@ PD = {"kind": "pd", "kp": 1.0, "kd": 1.0}
 #: (overrides, the path the message must name, a word of the reason)
 ERRORS = [
     ({"frobnicate": 1}, "frobnicate", "unknown key"),
+    # found by the fuzzer: a key with a newline made the message start with it ("\n: unknown
+    # key"); a key that is not a bare TOML key is quoted in every path
+    ({"\n": 1}, '"\\n"', "unknown key"),
+    ({"vehicle": {"a b": 1}}, 'vehicle."a b"', "unknown key"),
+    ({"run": {"d\tt": 0.1}}, 'run."d\\tt"', "unknown run option"),
+    ({"run": {3: 0.1}}, "run.3", "unknown run option"),
+    ({"tasks[x]": {"frame": "x"}}, "override tasks[x]", "not an integer"),
+    ({"laws": {"pd": {"base": {"k\np": 1.0}}}}, 'laws.pd.base."k\\np"', "unknown key"),
+    ({"laws": {"p d": {"base": PD}}}, 'laws."p d".end_effector', "a law for every task"),
     ({"name": 3}, "name", "expected a string"),
     ({"tasks[2]": {"frme": "x"}}, "tasks[2].frme", "unknown key"),
     ({"tasks[1]": {"frame": "nose"}}, "tasks[1].frame", "no frame 'nose'"),

@@ -26,6 +26,8 @@ import inspect
 from collections.abc import Callable, Mapping
 from typing import Any
 
+from .._paths import key_path
+
 __all__ = ["CATEGORIES", "register", "registered", "needs_context", "from_spec", "factory", "check_arguments"]
 
 CATEGORIES = ("task", "law", "reference", "current")
@@ -100,7 +102,7 @@ def check_arguments(
     for key in args:
         if key not in names:
             known = ", ".join([*also, *sorted(names)])
-            raise ValueError(f"{path}.{key}: unknown key (known: {known})")
+            raise ValueError(f"{key_path(path, key)}: unknown key (known: {known})")
     for p in params:
         if (
             p.default is p.empty

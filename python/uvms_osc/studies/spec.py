@@ -15,15 +15,14 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import json
 import math
 import os
-import re
 import sys
 from collections.abc import Mapping, Sequence
 from importlib import resources
 from typing import Any
 
+from .._paths import key, key_path
 from ..options import RunOptions
 
 __all__ = ["DEFAULTS", "SHIPPED", "StudySpec", "load", "shipped", "resolve_path", "merge"]
@@ -152,12 +151,15 @@ def _apply_override(data: dict, over: Mapping) -> dict:
     """Like :func:`merge`, with ``name[i]`` keys indexing into lists of tables."""
     out = copy.deepcopy(data)
     for k, v in over.items():
-        if "[" in k and k.endswith("]"):
+        if isinstance(k, str) and "[" in k and k.endswith("]"):
             name, idx = k[:-1].split("[", 1)
             lst = out.get(name)
             if not isinstance(lst, list):
                 raise ValueError(f"override {k}: {name} is not a list")
-            i = int(idx)
+            try:
+                i = int(idx)
+            except ValueError:
+                raise ValueError(f"override {k}: the index is not an integer") from None
             if not -len(lst) <= i < len(lst):
                 raise ValueError(f"override {k}: index out of range (the list has {len(lst)} entries)")
             lst[i] = _apply_override(lst[i], v) if isinstance(v, Mapping) else copy.deepcopy(v)
@@ -180,7 +182,7 @@ def _fill(value: Any, defaults: dict, path: str) -> dict:
     value = _table(value, path)
     for k in value:
         if k not in defaults:
-            raise ValueError(f"{path}.{k}: unknown key (known: {', '.join(defaults)})")
+            raise ValueError(f"{key_path(path, k)}: unknown key (known: {', '.join(defaults)})")
     out = copy.deepcopy(defaults)
     out.update(value)
     return out
@@ -209,13 +211,7 @@ def _string(value: Any, path: str) -> str:
     return value
 
 
-_PLAIN_KEY = re.compile(r"[A-Za-z0-9_-]+")
 _INT64 = (-(2**63), 2**63 - 1)
-
-
-def _key_path(path: str, key: str) -> str:
-    """``path.key``; a key that is not a bare TOML key is quoted (``summary.notes."a b"``)."""
-    return f"{path}.{key}" if _PLAIN_KEY.fullmatch(key) else f"{path}.{json.dumps(key)}"
 
 
 def _plain_value(value: Any, path: str) -> Any:
@@ -240,7 +236,7 @@ def _plain_value(value: Any, path: str) -> Any:
         for k, v in value.items():
             if not isinstance(k, str):
                 raise TypeError(f"{path}: expected string keys, got {k!r}")
-            out[k] = _plain_value(v, _key_path(path, k))
+            out[k] = _plain_value(v, key_path(path, k))
         return out
     raise TypeError(
         f"{path}: expected a string, a number, a boolean, an array or a table "
@@ -444,7 +440,7 @@ def _entry_point_study(name: str):
 def _validate(data: dict, base_dir: str | None, source: str | None) -> StudySpec:
     for k in data:
         if k not in DEFAULTS:
-            raise ValueError(f"{k}: unknown key (known: {', '.join(DEFAULTS)})")
+            raise ValueError(f"{key(k)}: unknown key (known: {', '.join(DEFAULTS)})")
     for k, v in DEFAULTS.items():
         if v is REQUIRED and k not in data:
             raise ValueError(f"{k}: required")
@@ -516,15 +512,18 @@ def _validate(data: dict, base_dir: str | None, source: str | None) -> StudySpec
     if not laws:
         raise ValueError("laws: expected at least one law set ([laws.pd], ...)")
     for lname, lset in laws.items():
-        lset = _table(lset, f"laws.{lname}")
+        lpath = key_path("laws", lname)
+        lset = _table(lset, lpath)
         for role in lset:
             if role not in roles:
-                raise ValueError(f"laws.{lname}.{role}: no task with this role (roles: {', '.join(roles)})")
+                raise ValueError(
+                    f"{key_path(lpath, role)}: no task with this role (roles: {', '.join(roles)})"
+                )
         for role in roles:
             if role not in lset:
-                raise ValueError(f"laws.{lname}.{role}: required (a law for every task)")
+                raise ValueError(f"{key_path(lpath, role)}: required (a law for every task)")
         for role, law in lset.items():
-            p = f"laws.{lname}.{role}"
+            p = key_path(lpath, role)
             law = _table(law, p)
             if "kind" not in law:
                 raise ValueError(f"{p}.kind: required")
@@ -538,7 +537,9 @@ def _validate(data: dict, base_dir: str | None, source: str | None) -> StudySpec
 
     for role in refs:
         if role not in roles:
-            raise ValueError(f"references.{role}: no task with this role (roles: {', '.join(roles)})")
+            raise ValueError(
+                f"{key_path('references', role)}: no task with this role (roles: {', '.join(roles)})"
+            )
     for role in roles:
         if role not in refs:
             raise ValueError(f"references.{role}: required (a reference for every task)")
@@ -567,11 +568,12 @@ def _validate(data: dict, base_dir: str | None, source: str | None) -> StudySpec
         metrics["oscillation_end"] = _number(metrics["oscillation_end"], "metrics.oscillation_end")
     windows = _table(metrics["windows"], "metrics.windows")
     for wname, w in windows.items():
-        w = _vector(w, f"metrics.windows.{wname}", 2)
+        wpath = key_path("metrics.windows", wname)
+        w = _vector(w, wpath, 2)
         if not w[0] < w[1]:
-            raise ValueError(f"metrics.windows.{wname}: expected [start, end] with start < end, got {w}")
+            raise ValueError(f"{wpath}: expected [start, end] with start < end, got {w}")
         if wname in ("all", "full_rank") or wname.startswith("m") and wname.endswith("_full"):
-            raise ValueError(f"metrics.windows.{wname}: the name is taken by a built-in span")
+            raise ValueError(f"{wpath}: the name is taken by a built-in span")
         windows[wname] = w
     metrics["windows"] = windows
 
