@@ -155,13 +155,14 @@ impl Model {
                 return Err(Error::model(format!("{p}.mass"), format!("must be positive, got {}", l.mass)));
             }
             sym_check(&l.inertia, &format!("{p}.inertia"))?;
-            let I_c = M3::from_fn(|r, c| 0.5 * (l.inertia[r][c] + l.inertia[c][r]));
+            // Halves first: (a + b) / 2 overflows for finite entries near 1e308.
+            let I_c = M3::from_fn(|r, c| 0.5 * l.inertia[r][c] + 0.5 * l.inertia[c][r]);
             let ev = SymmetricEigen::new(I_c).eigenvalues;
             let (a, b, c) = (ev[0], ev[1], ev[2]);
             let scale = a.abs().max(b.abs()).max(c.abs()).max(f64::MIN_POSITIVE);
             // The smallest moment must be resolved: above 1e-12 of the largest (as the reference's
-            // MOMENT_TOL); below it the solvers disagree even on its sign.
-            if a.min(b).min(c) <= 1e-12 * scale {
+            // MOMENT_TOL); below it the solvers disagree even on its sign. (A NaN fails too.)
+            if !(a > 1e-12 * scale && b > 1e-12 * scale && c > 1e-12 * scale) {
                 return Err(Error::model(
                     format!("{p}.inertia"),
                     format!("not positive definite (principal moments {a:.6e}, {b:.6e}, {c:.6e})"),
@@ -181,11 +182,11 @@ impl Model {
             if let Some(am) = &l.added_mass {
                 let ap = format!("{p}.added_mass");
                 sym_check(am, &ap)?;
-                let A: M6 = Matrix6::from_fn(|r, c| 0.5 * (am[r][c] + am[c][r]));
+                let A: M6 = Matrix6::from_fn(|r, c| 0.5 * am[r][c] + 0.5 * am[c][r]);
                 let ev = SymmetricEigen::new(A).eigenvalues;
                 let scale = ev.iter().fold(1e-300f64, |m, x| m.max(x.abs()));
                 let min = ev.iter().cloned().fold(f64::INFINITY, f64::min);
-                if min < -1e-9 * scale {
+                if !(min >= -1e-9 * scale) || ev.iter().any(|x| x.is_nan()) {
                     return Err(Error::model(
                         ap,
                         format!("not positive semi-definite (smallest eigenvalue {min:.6e})"),

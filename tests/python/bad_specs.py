@@ -197,6 +197,33 @@ BAD_SPECS = [
         "links[1].inertia",
         "positive definite",
     ),
+    # found by the fuzzer (TOML): an entry of 1e308 overflowed when the matrix was made
+    # symmetric as (A + A^T) / 2; the reference's eigvalsh then raised LinAlgError, the core
+    # built a model whose mass matrix was inf. Now (A / 2 + A^T / 2), and checked as usual.
+    (
+        "inertia-huge-triangle",
+        _set(["links", 1, "inertia"], [[0.5, 0, 0], [0, 1e308, 0], [0, 0, 1.2]]),
+        E,
+        "links[1].inertia",
+        "positive definite",  # 0.5 is under 1e-12 of 1e308 (and the triangle fails too)
+    ),
+    (
+        "inertia-huge-singular",
+        _set(["links", 1, "inertia"], [[1e308, 1e308, 0], [1e308, 1e308, 0], [0, 0, 1.0]]),
+        E,
+        "links[1].inertia",
+        "positive definite",
+    ),
+    (
+        "added-mass-huge-indefinite",
+        _set(
+            ["links", 1, "added_mass"],
+            [[1.0, 1e308, 0, 0, 0, 0], [1e308, 1.0, 0, 0, 0, 0]] + np.eye(6)[2:].tolist(),
+        ),
+        E,
+        "links[1].added_mass",
+        "semi-definite",
+    ),
     (
         "inertia-moment-1e-14-of-the-largest",
         _set(["links", 1, "inertia"], [[1e-14, 0, 0], [0, 1.0, 0], [0, 0, 1.0]]),

@@ -273,13 +273,21 @@ def _symmetric(value: Any, n: int, path: str) -> np.ndarray:
     scale = max(1.0, float(np.max(np.abs(A))))
     if float(np.max(np.abs(A - A.T))) > SYMMETRY_TOL * scale:
         raise ModelError(f"{path}: not symmetric")
-    return 0.5 * (A + A.T)
+    return 0.5 * A + 0.5 * A.T  # not (A + A.T) / 2: finite entries near 1e308 would overflow
+
+
+def _eigvalsh(A: np.ndarray, path: str) -> np.ndarray:
+    """Ascending eigenvalues of the symmetric ``A``; a failure is a ModelError at ``path``."""
+    try:
+        return np.linalg.eigvalsh(A)
+    except np.linalg.LinAlgError as e:
+        raise ModelError(f"{path}: its eigenvalues cannot be computed ({e}): entries too large?") from None
 
 
 def _rotational_inertia(value: Any, path: str) -> np.ndarray:
     """Symmetric positive definite, principal moments obeying the triangle inequality."""
     I_c = _symmetric(value, 3, path)
-    moments = np.linalg.eigvalsh(I_c)  # ascending
+    moments = _eigvalsh(I_c, path)  # ascending
     if moments[0] <= MOMENT_TOL * abs(moments[2]):
         raise ModelError(f"{path}: not symmetric positive definite (principal moments {moments.tolist()})")
     scale = max(1.0, float(moments[2]))
@@ -292,7 +300,7 @@ def _added_mass(value: Any, path: str) -> np.ndarray:
     if value is None:
         return np.zeros((6, 6))
     M_A = _symmetric(value, 6, path)
-    eig = np.linalg.eigvalsh(M_A)
+    eig = _eigvalsh(M_A, path)
     scale = max(1.0, float(np.max(np.abs(eig))))
     if eig[0] < -SYMMETRY_TOL * scale:
         raise ModelError(f"{path}: not positive semi-definite (smallest eigenvalue {eig[0]:.6g})")
