@@ -418,3 +418,12 @@ def test_added_mass_that_overflows_when_links_merge_names_the_link(backend):
         uvms_osc.ModelError, match=r"^link 'base_link' \(with .*merged in\): added mass is not finite"
     ):
         backend.from_urdf(bluerov2_alpha.urdf_path(), side)
+
+
+@pytest.mark.parametrize("name", ["missing.toml", "a" * 1000], ids=["missing", "name-too-long"])
+def test_a_sidecar_path_that_cannot_be_opened_is_an_oserror_naming_it(name, tmp_path):
+    """Found by the fuzzer: a sidecar path of 1000 characters is open()'s OSError ENAMETOOLONG,
+    like a missing file's FileNotFoundError: the I/O error of that path, which names it."""
+    with pytest.raises(OSError) as info:
+        urdf.parse_urdf(ARM, str(tmp_path / name))
+    assert info.value.filename is not None and name in str(info.value.filename)

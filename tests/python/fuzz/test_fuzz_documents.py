@@ -58,7 +58,9 @@ def test_fuzz_model_urdf(worker, case):
     note(text.decode("utf-8", "replace"))
     allowed = ("ModelError", "TypeError")
     if isinstance(sidecar, str) and form == "dict":  # the edit made the sidecar a path
-        allowed += ("FileNotFoundError", "IsADirectoryError", "ValueError")  # ValueError: a null byte
+        # open()'s own OSError names the file (no such file, a directory, a name too long:
+        # test_urdf_hydro_errors.py); ValueError: a null byte
+        allowed += ("OSError", "ValueError")
     _both(worker.call("model_urdf", text, sidecar, form), names_location, allowed)
 
 
