@@ -48,6 +48,7 @@ from typing import Any
 
 import numpy as np
 
+from ._paths import key_path
 from .quaternion import skew
 
 __all__ = [
@@ -388,7 +389,9 @@ def _keys(d: Any, allowed: set, where: str) -> None:
         raise _fail(f"{where}: expected a table, got {type(d).__name__}")
     for key in d:
         if key not in allowed:
-            raise _fail(f"{where}.{key}: unknown field (expected one of: {', '.join(sorted(allowed))})")
+            raise _fail(
+                f"{key_path(where, key)}: unknown field (expected one of: {', '.join(sorted(allowed))})"
+            )
 
 
 def _added_mass_value(value: Any, where: str) -> np.ndarray:
@@ -430,7 +433,7 @@ def _apply_sidecar(data: dict, where: str, bodies: dict[str, _Body]) -> dict:
     if not isinstance(links, Mapping):
         raise _fail(f"{where}.links: expected a table of link names")
     for name, d in links.items():
-        lwhere = f"{where}.links.{name}"
+        lwhere = key_path(f"{where}.links", name)
         if name not in bodies:
             raise _fail(f"{lwhere}: no link {name!r} in the URDF (it has: {', '.join(bodies)})")
         _keys(d, _SIDECAR_LINK, lwhere)

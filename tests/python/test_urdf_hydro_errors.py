@@ -320,6 +320,10 @@ def test_xacro_file_without_the_extra_names_the_pip_line(tmp_path, monkeypatch):
             r"thrusters\[0\]\.link: no link 'ghost'",
         ),
         ({"wind": 3}, r"hydrodynamics\.wind: unknown field"),
+        # found by the fuzzer: a key with a newline made the message unreadable
+        # ("hydrodynamics.\n: unknown field"); a key that is not a bare key is quoted
+        ({"\n": 3}, r'^hydrodynamics\."\\n": unknown field'),
+        ({"links": {"a b": {"volume": 0.1}}}, r'^hydrodynamics\.links\."a b": no link'),
         # found by the fuzzer (tests/python/fuzz): a ragged added mass reached numpy's own
         # ValueError, which named no path
         ({"links": {"arm": {"added_mass": [[1.0] * 6, [1.0]]}}}, r"links\.arm\.added_mass"),
