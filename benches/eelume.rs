@@ -195,7 +195,7 @@ fn benches(c: &mut Criterion) {
     g.bench_function("closed_loop_step", |b| {
         b.iter(|| {
             if sim.done() {
-                assert!(sim.status.is_none(), "{:?}", sim.status);
+                assert!(sim.data.status.is_none(), "{:?}", sim.data.status);
                 sim.reset();
             }
             black_box(sim.step())
@@ -207,7 +207,7 @@ fn benches(c: &mut Criterion) {
     g.bench_function("closed_loop_step_actuated", |b| {
         b.iter(|| {
             if sim.done() {
-                assert!(sim.status.is_none(), "{:?}", sim.status);
+                assert!(sim.data.status.is_none(), "{:?}", sim.data.status);
                 sim.reset();
             }
             black_box(sim.step())
@@ -221,7 +221,7 @@ fn benches(c: &mut Criterion) {
     g.bench_function("closed_loop_step_actuated_prioritized", |b| {
         b.iter(|| {
             if sim.done() {
-                assert!(sim.status.is_none(), "{:?}", sim.status);
+                assert!(sim.data.status.is_none(), "{:?}", sim.data.status);
                 sim.reset();
             }
             black_box(sim.step())
@@ -235,7 +235,7 @@ fn benches(c: &mut Criterion) {
         g.bench_function(name, |b| {
             b.iter(|| {
                 if sim.done() {
-                    assert!(sim.status.is_none(), "{:?}", sim.status);
+                    assert!(sim.data.status.is_none(), "{:?}", sim.data.status);
                     sim.reset();
                 }
                 black_box(sim.step())

@@ -72,7 +72,7 @@ fn exp_map_update(model: &Model, xi: &mut [f64], zeta: &[f64], dt: f64) {
     let q = quat_mul(&q0, &dq);
     xi[3..7].copy_from_slice(&q);
     for k in 0..model.n_joints {
-        xi[7 + k] += dt * zeta[6 + k];
+        xi[Model::idx_q(k)] += dt * zeta[Model::idx_v(k)];
     }
 }
 
@@ -93,7 +93,7 @@ fn chart_rate(u_w: &V3, zeta: &[f64], out: &mut [f64]) {
     let w = w + 0.5 * uxw + c * u_w.cross(&uxw);
     out[..3].copy_from_slice(v.as_slice());
     out[3..6].copy_from_slice(w.as_slice());
-    out[6..].copy_from_slice(&zeta[6..]);
+    out[Model::idx_v(0)..].copy_from_slice(&zeta[Model::idx_v(0)..]);
 }
 
 /// One ROS2 step (see [`Integrator::Rosenbrock2`] and the reference's `rosenbrock2_step`).

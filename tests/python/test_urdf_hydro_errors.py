@@ -320,6 +320,10 @@ def test_xacro_file_without_the_extra_names_the_pip_line(tmp_path, monkeypatch):
             r"thrusters\[0\]\.link: no link 'ghost'",
         ),
         ({"wind": 3}, r"hydrodynamics\.wind: unknown field"),
+        # found by the fuzzer: a key with a newline made the message unreadable
+        # ("hydrodynamics.\n: unknown field"); a key that is not a bare key is quoted
+        ({"\n": 3}, r'^hydrodynamics\."\\n": unknown field'),
+        ({"links": {"a b": {"volume": 0.1}}}, r'^hydrodynamics\.links\."a b": no link'),
         # found by the fuzzer (tests/python/fuzz): a ragged added mass reached numpy's own
         # ValueError, which named no path
         ({"links": {"arm": {"added_mass": [[1.0] * 6, [1.0]]}}}, r"links\.arm\.added_mass"),
@@ -403,3 +407,27 @@ def test_sidecar_file_not_utf8_is_a_model_error(tmp_path):
     path.write_bytes(b"fluid_density = 1000.0\n# \xff\n")
     with pytest.raises(uvms_osc.ModelError, match=r"^hydro\.toml: not valid UTF-8"):
         urdf.parse_urdf(ARM, path)
+
+
+@pytest.mark.parametrize("backend", [uvms_osc.Model, reference.Model], ids=["rust", "reference"])
+def test_added_mass_that_overflows_when_links_merge_names_the_link(backend):
+    """Found by the fuzzer: a sidecar added mass of 1e308 on the BlueROV2's base_link is
+    finite, but moving the merged links' added masses to the base (foam, arm base) overflows
+    to inf and NaN, and numpy's eigvalsh raised LinAlgError "Eigenvalues did not converge"."""
+    from uvms_osc.vehicles import bluerov2_alpha
+
+    side = bluerov2_alpha.sidecar()
+    side["links"]["base_link"]["added_mass"] = [6.36, 1e308, 18.68, 0.189, 0.135, 0.222]
+    with pytest.raises(
+        uvms_osc.ModelError, match=r"^link 'base_link' \(with .*merged in\): added mass is not finite"
+    ):
+        backend.from_urdf(bluerov2_alpha.urdf_path(), side)
+
+
+@pytest.mark.parametrize("name", ["missing.toml", "a" * 1000], ids=["missing", "name-too-long"])
+def test_a_sidecar_path_that_cannot_be_opened_is_an_oserror_naming_it(name, tmp_path):
+    """Found by the fuzzer: a sidecar path of 1000 characters is open()'s OSError ENAMETOOLONG,
+    like a missing file's FileNotFoundError: the I/O error of that path, which names it."""
+    with pytest.raises(OSError) as info:
+        urdf.parse_urdf(ARM, str(tmp_path / name))
+    assert info.value.filename is not None and name in str(info.value.filename)
