@@ -20,9 +20,10 @@ use common::*;
 use nalgebra::{DMatrix, DVector};
 use std::hint::black_box;
 use std::sync::Arc;
-use uvms_osc_core::actuators::Allocator;
+use uvms_osc_core::actuators::{Allocator, CommandStage, Priority};
 use uvms_osc_core::algorithms::{
-    crba, forward_dynamics, forward_kinematics, frame_jacobian, rnea, step, Integrator, Terms,
+    actuation_matrix, crba, forward_dynamics, forward_kinematics, frame_jacobian, rnea, step, Integrator,
+    Terms,
 };
 use uvms_osc_core::control::eigen::symmetric_eigen;
 use uvms_osc_core::control::Projectors;
@@ -38,7 +39,9 @@ fn run_kernel(n: usize, f: &mut dyn FnMut()) {
 
 const IDS: &str = "mass_matrix bias_forces damping forward_dynamics frame_jacobian osc_torque \
                    osc_torque_projectors eigen_6x6 eigen_8x8 closed_loop_step \
-                   closed_loop_step_actuated step_euler step_implicit closed_loop_step_implicit";
+                   closed_loop_step_actuated closed_loop_step_actuated_prioritized allocate \
+                   allocate_saturated allocate_prioritized step_euler step_implicit \
+                   closed_loop_step_implicit";
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).filter(|a| a != "--bench").collect();
@@ -141,6 +144,58 @@ fn main() {
                 black_box(sim.step());
             });
             assert!(sim.status.is_none(), "{:?}", sim.status);
+        }
+        "closed_loop_step_actuated_prioritized" => {
+            let plant = Arc::new(eelume_perturbed());
+            let estimate = Arc::new(model.clone());
+            let alloc = Allocator::new(&estimate, None, 1e-6).unwrap().with_priority(Priority::Tasks);
+            let mut sim = study_sim(plant, estimate.clone(), true, n.max(1), Integrator::Euler)
+                .with_actuators(alloc)
+                .unwrap()
+                .with_command_stage(CommandStage::LagAllocate)
+                .unwrap();
+            run_kernel(n, &mut || {
+                black_box(sim.step());
+            });
+            assert!(sim.status.is_none(), "{:?}", sim.status);
+        }
+        // The problems of benches/eelume.rs: a tau within the limits, the same times 4, and
+        // that one prioritized over the study controller's tasks (warm from the last call).
+        "allocate" | "allocate_saturated" | "allocate_prioritized" => {
+            forward_kinematics(&model, &mut d, &xi);
+            let mut A = DMatrix::zeros(model.nv, model.n_actuators());
+            actuation_matrix(&model, &d, &mut A);
+            let u0 = DVector::from_fn(model.n_actuators(), |j, _| 30.0 * ((j as f64) * 1.7).sin());
+            let tau_ok: Vec<f64> = (&A * &u0).iter().copied().collect();
+            let tau_big: Vec<f64> = tau_ok.iter().map(|x| 4.0 * x).collect();
+            if id == "allocate_prioritized" {
+                ctrl.prepare(&model, &mut d, &mut cd, &xi, &zeta).unwrap();
+                ctrl.solve(&mut cd, &a, Projectors::Skip);
+                let alloc = Allocator::new(&model, None, 1e-6).unwrap().with_priority(Priority::Tasks);
+                let mut ad = alloc.data_tasks(&model, &ctrl.dims);
+                run_kernel(n, &mut || {
+                    forward_kinematics(&model, &mut d, black_box(&xi));
+                    alloc.allocate_tasks(
+                        &model,
+                        &d,
+                        &mut ad,
+                        black_box(&tau_big),
+                        &cd.Jt,
+                        &cd.task_row,
+                        &cd.Minv,
+                    );
+                    black_box(ad.u[0]);
+                })
+            } else {
+                let t = if id == "allocate" { &tau_ok } else { &tau_big };
+                let alloc = Allocator::new(&model, None, 1e-6).unwrap();
+                let mut ad = alloc.data(&model);
+                run_kernel(n, &mut || {
+                    forward_kinematics(&model, &mut d, black_box(&xi));
+                    alloc.allocate(&model, &d, &mut ad, black_box(t));
+                    black_box(ad.u[0]);
+                })
+            }
         }
         _ => {
             eprintln!("unknown id {id}, one of: {IDS}");

@@ -158,6 +158,16 @@ impl Allocator {
     pub fn data(&self, model: &Model) -> AllocatorData {
         let (nv, na) = (model.nv, self.n_actuators());
         let m = if self.regularization > 0.0 { nv + na } else { nv };
+        let mut stacked = DMatrix::zeros(m, na);
+        if self.regularization > 0.0 {
+            let s = self.regularization.sqrt();
+            for c in 0..na {
+                stacked[(nv + c, c)] = s;
+            }
+        }
+        let mut bvls = Bvls::new(m, na);
+        // Below the nv rows of W^(1/2) A, sqrt(rho) I: the QR skips its zeros.
+        bvls.diagonal_from = nv;
         AllocatorData {
             A: DMatrix::zeros(nv, na),
             u: vec![0.0; na],
@@ -169,9 +179,9 @@ impl Allocator {
             upper: self.upper.clone(),
             level_costs: vec![],
             levels: None,
-            stacked: DMatrix::zeros(m, na),
+            stacked,
             rhs: DVector::zeros(m),
-            bvls: Bvls::new(m, na),
+            bvls,
         }
     }
 
@@ -219,21 +229,15 @@ impl Allocator {
         );
         let (nv, na) = (model.nv, self.n_actuators());
         actuation_matrix(model, data, &mut ad.A);
-        ad.stacked.fill(0.0);
-        for c in 0..na {
-            for r in 0..nv {
-                ad.stacked[(r, c)] = self.sqrt_w[r] * ad.A[(r, c)];
+        // The sqrt(rho) I rows below and their zero right-hand side are set in `data`.
+        let m = ad.stacked.nrows();
+        for (sc, ac) in ad.stacked.as_mut_slice().chunks_exact_mut(m).zip(ad.A.as_slice().chunks_exact(nv)) {
+            for ((s, a), w) in sc.iter_mut().zip(ac).zip(&self.sqrt_w) {
+                *s = w * a;
             }
         }
-        for r in 0..nv {
-            ad.rhs[r] = self.sqrt_w[r] * tau[r];
-        }
-        if self.regularization > 0.0 {
-            let s = self.regularization.sqrt();
-            for c in 0..na {
-                ad.stacked[(nv + c, c)] = s;
-                ad.rhs[nv + c] = 0.0;
-            }
+        for ((r, t), w) in ad.rhs.iter_mut().zip(tau).zip(&self.sqrt_w) {
+            *r = w * t;
         }
         ad.info = ad.bvls.solve(&ad.stacked, &ad.rhs, &ad.lower, &ad.upper, &mut ad.u);
         for j in 0..na {
@@ -273,38 +277,38 @@ impl Allocator {
         if !fits {
             return;
         }
-        if self.priority == Priority::Flat {
-            self.build_levels(model, ad, tau, jt, task_row, minv);
-            finish(ad, tau, true);
+        // Nothing to trade: the flat solve realized tau (as the loop's anti-windup judges it).
+        // Then (and for a flat allocation) only the misses are recorded, from the residual.
+        let reachable = realized(&ad.saturated, &ad.A, &ad.u, tau);
+        if self.priority == Priority::Flat || reachable {
+            self.record_misses(ad, tau, jt, task_row, minv);
+            if let Some(lv) = &mut ad.levels {
+                lv.warm.copy_from_slice(&ad.u);
+                lv.has_warm = true;
+            }
             return;
         }
         self.build_levels(model, ad, tau, jt, task_row, minv);
-        let AllocatorData { A, u, levels, info, lower, upper, saturated: ad_sat, .. } = ad;
+        let AllocatorData { A, u, levels, info, lower, upper, .. } = ad;
         let lv = levels.as_mut().expect("levels checked above");
         let (nv, na) = (A.nrows(), A.ncols());
-        // Nothing to trade: the flat solve realized tau (as the loop's anti-windup judges it).
-        let reachable = realized(ad_sat, A, u, tau);
-        if !reachable {
-            if lv.has_warm {
-                u.copy_from_slice(&lv.warm);
-            }
-            let mut iterations = info.iterations;
-            let mut converged = info.converged;
-            for k in 0..lv.offsets.len() - 1 {
-                let rows = lv.offsets[k]..lv.offsets[k + 1];
-                let li = lv.lex.solve_level(&lv.G, &lv.g, rows, lower, upper, u);
-                iterations += li.iterations;
-                converged &= li.converged;
-            }
-            info.iterations = iterations;
-            info.converged = converged;
+        if lv.has_warm {
+            u.copy_from_slice(&lv.warm);
         }
+        let mut iterations = info.iterations;
+        let mut converged = info.converged;
+        for k in 0..lv.offsets.len() - 1 {
+            let rows = lv.offsets[k]..lv.offsets[k + 1];
+            let li = lv.lex.solve_level(&lv.G, &lv.g, rows, lower, upper, u);
+            iterations += li.iterations;
+            converged &= li.converged;
+        }
+        info.iterations = iterations;
+        info.converged = converged;
         lv.warm.copy_from_slice(u);
         lv.has_warm = true;
-        if !reachable {
-            for j in 0..na {
-                ad.saturated[j] = false;
-            }
+        for j in 0..na {
+            ad.saturated[j] = false;
         }
         finish(ad, tau, true);
         // The flat objective at the returned u.
@@ -320,6 +324,57 @@ impl Allocator {
 }
 
 impl Allocator {
+    /// The level costs at the flat `u` (in `ad`, `finish` done) without forming `G`: task
+    /// `i`'s rows `g = J_i M^-1 tau` and miss `J_i M^-1 (A u - tau)`, then the flat cost.
+    fn record_misses(
+        &self,
+        ad: &mut AllocatorData,
+        tau: &[f64],
+        jt: &DMatrix<f64>,
+        task_row: &[usize],
+        minv: &DMatrix<f64>,
+    ) {
+        let AllocatorData { u, residual, levels, level_costs, .. } = ad;
+        let Some(lv) = levels.as_mut() else { return };
+        let nv = minv.nrows();
+        // mt = M^-1 tau (as build_levels forms it), MA's first column holds M^-1 (A u - tau).
+        let mr = lv.MA.as_mut_slice();
+        for r in 0..nv {
+            let (mut s, mut e) = (0.0, 0.0);
+            for c in 0..nv {
+                let mrc = minv[(r, c)];
+                s += mrc * tau[c];
+                e += mrc * residual[c];
+            }
+            lv.mt[r] = s;
+            mr[r] = e;
+        }
+        let nt = lv.dims.len();
+        for i in 0..nt {
+            let mut c2 = 0.0;
+            for row in task_row[i]..task_row[i + 1] {
+                let jr = &jt.as_slice()[nv * row..nv * (row + 1)];
+                let (mut g, mut e) = (0.0, 0.0);
+                for k in 0..nv {
+                    g += jr[k] * lv.mt[k];
+                    e += jr[k] * mr[k];
+                }
+                lv.g[row] = g;
+                c2 += e * e;
+            }
+            level_costs[i] = c2;
+        }
+        let mut cost = 0.0;
+        for (r, w) in residual.iter().zip(&self.sqrt_w) {
+            let x = w * r;
+            cost += x * x;
+        }
+        for x in u.iter() {
+            cost += self.regularization * x * x;
+        }
+        level_costs[nt] = cost;
+    }
+
     /// Fill the levels' `G`, `g` from `A` (already in `ad`), `tau`, `J^T` and `M^-1`.
     fn build_levels(
         &self,
@@ -395,6 +450,7 @@ impl AllocatorData {
 
     /// Forget the warm start (a new run).
     pub fn reset(&mut self) {
+        self.bvls.reset();
         if let Some(lv) = &mut self.levels {
             lv.has_warm = false;
         }

@@ -64,6 +64,14 @@ pub struct Bvls {
     status: Vec<Status>,
     excluded: Vec<bool>,
     free: Vec<usize>,
+    /// Rows `diagonal_from..m` are a diagonal block (row `diagonal_from + j` is zero but in
+    /// column `j`; then `m - diagonal_from = n`), such as a regularization `sqrt(rho) I`: the
+    /// QR skips its zeros. `m` (the default): every row is dense.
+    pub diagonal_from: usize,
+    /// Start each solve from the previous one's active set (default true; [`Bvls::reset`]
+    /// forgets it). The result then depends on the last solve only through round-off.
+    pub warm_start: bool,
+    warm: bool,
     pub max_iterations: usize,
 }
 
@@ -80,6 +88,9 @@ impl Bvls {
             status: vec![Status::Held; n],
             excluded: vec![false; n],
             free: Vec::with_capacity(n),
+            diagonal_from: m,
+            warm_start: true,
+            warm: false,
             max_iterations: 30 * n.max(1),
         }
     }
@@ -99,47 +110,107 @@ impl Bvls {
         assert!(a.nrows() == m && a.ncols() == n && b.len() == m, "bvls: shapes");
         assert!(lower.len() == n && upper.len() == n && x.len() == n, "bvls: bound lengths");
         let mut col_scale = 0.0f64;
-        for j in 0..n {
-            col_scale = col_scale.max(a.column(j).norm());
+        for col in a.as_slice().chunks_exact(m) {
+            let mut s = 0.0;
+            for x in col {
+                s += x * x;
+            }
+            col_scale = col_scale.max(s.sqrt());
         }
         let col_scale = col_scale.max(f64::MIN_POSITIVE);
         let mut iterations = 0;
 
-        // Fast path: every variable with room to move is free.
-        self.free.clear();
-        for j in 0..n {
-            if lower[j] < upper[j] {
-                self.status[j] = Status::Free;
-                self.free.push(j);
-            } else {
-                x[j] = lower[j];
-                self.status[j] = Status::Lower;
-            }
-        }
-        if self.free.len() <= m {
-            iterations += 1;
-            if self.solve_free(a, b, x, col_scale)
-                && self.free.iter().all(|&j| inside(self.z[j], lower[j], upper[j]))
-            {
-                for &j in &self.free {
-                    x[j] = self.z[j];
+        // Warm start: the previous solve's active set, with today's bounds. When the solution
+        // of its free variables is inside the box and the held ones satisfy the KKT
+        // conditions, it is the optimum (one QR); inside the box but not optimal, it is a
+        // feasible start for Lawson-Hanson.
+        let mut warm = false;
+        if self.warm {
+            self.free.clear();
+            let mut held = 0;
+            for j in 0..n {
+                if !(lower[j] < upper[j]) {
+                    x[j] = lower[j];
+                    self.status[j] = Status::Lower;
+                    continue;
                 }
-                return BvlsInfo { iterations, converged: true, cost: self.cost(a, b, x) };
+                match self.status[j] {
+                    Status::Lower => x[j] = lower[j],
+                    Status::Upper => x[j] = upper[j],
+                    _ => {
+                        self.status[j] = Status::Free;
+                        self.free.push(j);
+                        continue;
+                    }
+                }
+                held += 1;
+            }
+            if held > 0 && self.free.len() <= m {
+                iterations += 1;
+                if self.solve_free(a, b, x, col_scale)
+                    && self.free.iter().all(|&j| inside(self.z[j], lower[j], upper[j]))
+                {
+                    for &j in &self.free {
+                        x[j] = self.z[j];
+                    }
+                    self.residual(a, b, x);
+                    let tol = 1e-12 * col_scale * self.r.norm();
+                    let optimal = (0..n).all(|j| match self.status[j] {
+                        _ if !(lower[j] < upper[j]) => true,
+                        Status::Lower => self.w[j] <= tol,
+                        Status::Upper => self.w[j] >= -tol,
+                        _ => true,
+                    });
+                    if optimal {
+                        return BvlsInfo { iterations, converged: true, cost: self.r.norm_squared() };
+                    }
+                    for e in self.excluded.iter_mut() {
+                        *e = false;
+                    }
+                    warm = true;
+                }
             }
         }
+        self.warm = false;
 
-        // Lawson-Hanson from a feasible start.
-        self.free.clear();
-        for j in 0..n {
-            x[j] = 0.0f64.max(lower[j]).min(upper[j]);
-            self.status[j] = if x[j] == lower[j] {
-                Status::Lower
-            } else if x[j] == upper[j] {
-                Status::Upper
-            } else {
-                Status::Held
-            };
-            self.excluded[j] = false;
+        if !warm {
+            // Fast path: every variable with room to move is free.
+            self.free.clear();
+            for j in 0..n {
+                if lower[j] < upper[j] {
+                    self.status[j] = Status::Free;
+                    self.free.push(j);
+                } else {
+                    x[j] = lower[j];
+                    self.status[j] = Status::Lower;
+                }
+            }
+            if self.free.len() <= m {
+                iterations += 1;
+                if self.solve_free(a, b, x, col_scale)
+                    && self.free.iter().all(|&j| inside(self.z[j], lower[j], upper[j]))
+                {
+                    for &j in &self.free {
+                        x[j] = self.z[j];
+                    }
+                    self.warm = self.warm_start;
+                    return BvlsInfo { iterations, converged: true, cost: self.cost(a, b, x) };
+                }
+            }
+
+            // Lawson-Hanson from a feasible start.
+            self.free.clear();
+            for j in 0..n {
+                x[j] = 0.0f64.max(lower[j]).min(upper[j]);
+                self.status[j] = if x[j] == lower[j] {
+                    Status::Lower
+                } else if x[j] == upper[j] {
+                    Status::Upper
+                } else {
+                    Status::Held
+                };
+                self.excluded[j] = false;
+            }
         }
         let mut converged = false;
         'outer: loop {
@@ -246,7 +317,13 @@ impl Bvls {
                 }
             }
         }
+        self.warm = converged && self.warm_start;
         BvlsInfo { iterations, converged, cost: self.cost(a, b, x) }
+    }
+
+    /// Forget the previous active set (the next solve starts cold).
+    pub fn reset(&mut self) {
+        self.warm = false;
     }
 
     /// `true` where the last solution holds `x[j]` at a finite bound.
@@ -254,94 +331,119 @@ impl Bvls {
         matches!(self.status[j], Status::Lower | Status::Upper)
     }
 
+    /// `r = b - A x`; returns `||r||^2`.
     fn cost(&mut self, a: &DMatrix<f64>, b: &DVector<f64>, x: &[f64]) -> f64 {
-        self.residual(a, b, x);
-        self.r.norm_squared()
+        let r = self.r.as_mut_slice();
+        r.copy_from_slice(b.as_slice());
+        for (xj, col) in x.iter().zip(a.as_slice().chunks_exact(self.m)) {
+            if *xj != 0.0 {
+                for (r, c) in r.iter_mut().zip(col) {
+                    *r -= c * xj;
+                }
+            }
+        }
+        let mut s = 0.0;
+        for v in r.iter() {
+            s += v * v;
+        }
+        s
     }
 
     /// `r = b - A x`, `w = A^T r`.
     fn residual(&mut self, a: &DMatrix<f64>, b: &DVector<f64>, x: &[f64]) {
-        let (m, n) = (self.m, self.n);
-        self.r.copy_from(b);
-        for j in 0..n {
-            let xj = x[j];
-            if xj != 0.0 {
-                let col = a.column(j);
-                for i in 0..m {
-                    self.r[i] -= col[i] * xj;
-                }
+        self.cost(a, b, x);
+        for (w, col) in self.w.as_mut_slice().iter_mut().zip(a.as_slice().chunks_exact(self.m)) {
+            let mut s = 0.0;
+            for (c, r) in col.iter().zip(self.r.as_slice()) {
+                s += c * r;
             }
-        }
-        for j in 0..n {
-            self.w[j] = a.column(j).dot(&self.r);
+            *w = s;
         }
     }
 
     /// `z[free] = argmin ||A_F z - (b - A_H x_H)||` by Householder QR of the free columns, in
     /// the order of `free`. Returns false if a column is numerically dependent on the
     /// earlier ones.
+    ///
+    /// With a diagonal block ([`Bvls::diagonal_from`] `= d < m`) the QR works on the `d`
+    /// dense rows and, below them, the diagonal row of each free column in the order of
+    /// `free`: the other diagonal rows are zero in every free column and do not change `z`.
+    /// Reflector `k` then touches rows `k..d + k + 1` only (the rest are exact zeros, so
+    /// every sum is the one over all rows).
     fn solve_free(&mut self, a: &DMatrix<f64>, b: &DVector<f64>, x: &[f64], col_scale: f64) -> bool {
         let m = self.m;
         let nf = self.free.len();
-        self.rhs.copy_from(b);
+        let d = self.diagonal_from.min(m);
+        let diag = d < m;
+        let p = if diag { d + nf } else { m };
+        let (a, b) = (a.as_slice(), b.as_slice());
+        let rhs = self.rhs.as_mut_slice();
+        rhs[..d].copy_from_slice(&b[..d]);
         for j in 0..self.n {
-            if self.status[j] != Status::Free && x[j] != 0.0 {
-                let col = a.column(j);
-                for i in 0..m {
-                    self.rhs[i] -= col[i] * x[j];
+            let xj = x[j];
+            if self.status[j] != Status::Free && xj != 0.0 {
+                for (r, c) in rhs[..d].iter_mut().zip(&a[m * j..m * j + d]) {
+                    *r -= c * xj;
                 }
             }
         }
-        for (k, &j) in self.free.iter().enumerate() {
-            self.qr.column_mut(k).copy_from(&a.column(j));
+        let q = &mut self.qr.as_mut_slice()[..p * nf]; // column-major, leading dimension p
+        for (k, (&j, col)) in self.free.iter().zip(q.chunks_exact_mut(p)).enumerate() {
+            col[..d].copy_from_slice(&a[m * j..m * j + d]);
+            if diag {
+                col[d..].fill(0.0);
+                col[d + k] = a[m * j + d + j];
+                rhs[d + k] = b[d + j];
+            }
         }
-        let q = self.qr.as_mut_slice(); // column-major: q[i + m k]
-        let rhs = self.rhs.as_mut_slice();
         for k in 0..nf {
-            // Householder reflector H = I - v v^T / beta on rows k..m of column k.
+            // Householder reflector H = I - v v^T / beta on rows k..hi of column k.
+            let hi = if diag { d + k + 1 } else { m };
+            let (left, right) = q.split_at_mut(p * (k + 1));
+            let vk = &mut left[p * k + k..p * k + hi];
             let mut norm2 = 0.0;
-            for i in k..m {
-                norm2 += q[i + m * k] * q[i + m * k];
+            for x in vk.iter() {
+                norm2 += x * x;
             }
             let norm = norm2.sqrt();
             if !(norm > 1e-12 * col_scale) {
                 return false;
             }
-            let akk = q[k + m * k];
+            let akk = vk[0];
             let alpha = if akk > 0.0 { -norm } else { norm };
             // v = x - alpha e1, stored in place; beta = v^T v / 2 = norm^2 - alpha akk.
-            q[k + m * k] = akk - alpha;
+            vk[0] = akk - alpha;
             let beta = norm2 - alpha * akk;
-            for c in (k + 1)..nf {
-                let mut s = 0.0;
-                for i in k..m {
-                    s += q[i + m * k] * q[i + m * c];
-                }
-                let f = s / beta;
-                for i in k..m {
-                    q[i + m * c] -= f * q[i + m * k];
-                }
+            let vk = &*vk;
+            for col in right.chunks_exact_mut(p).take(nf - k - 1) {
+                reflect(vk, &mut col[k..hi], beta);
             }
-            let mut s = 0.0;
-            for i in k..m {
-                s += q[i + m * k] * rhs[i];
-            }
-            let f = s / beta;
-            for i in k..m {
-                rhs[i] -= f * q[i + m * k];
-            }
+            reflect(vk, &mut rhs[k..hi], beta);
             // R_kk = alpha; keep it on the diagonal for the back substitution.
-            q[k + m * k] = alpha;
             // The reflector's tail is no longer needed: the R columns above are final.
+            left[p * k + k] = alpha;
         }
         for k in (0..nf).rev() {
             let mut s = rhs[k];
             for c in (k + 1)..nf {
-                s -= q[k + m * c] * self.z[self.free[c]];
+                s -= q[k + p * c] * self.z[self.free[c]];
             }
-            self.z[self.free[k]] = s / q[k + m * k];
+            self.z[self.free[k]] = s / q[k + p * k];
         }
         true
+    }
+}
+
+/// `y -= (v^T y / beta) v`: one Householder reflection.
+#[inline]
+fn reflect(v: &[f64], y: &mut [f64], beta: f64) {
+    let mut s = 0.0;
+    for (a, b) in v.iter().zip(y.iter()) {
+        s += a * b;
+    }
+    let f = s / beta;
+    for (b, a) in y.iter_mut().zip(v) {
+        *b -= f * a;
     }
 }
 

@@ -627,7 +627,8 @@ impl SimState {
             // kinematics at xi, from `prepare`, serve when they are the plant's.
             act.lag.update(&act.command);
             if self.share_kinematics && control {
-                actuation_matrix(&self.plant, &self.edata, &mut act.A_plant);
+                // the same thrusters on the same kinematics: the allocation's A(xi) is the plant's
+                act.A_plant.copy_from(&act.ad.A);
             } else {
                 forward_kinematics(&self.plant, &mut self.pdata, &self.xi);
                 actuation_matrix(&self.plant, &self.pdata, &mut act.A_plant);
