@@ -53,6 +53,7 @@ starts with ``"error: chunk failed: "`` (run again on resume).
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import functools
 import itertools
 import logging
@@ -142,7 +143,8 @@ def _worker_study(key: str):
 
 
 def _setup(context: dict, model):
-    """``(scenario, controller, options, metric tasks)`` of a chunk, on the controller's model."""
+    """``(scenario, controller, options, metric tasks, rank task, study)`` of a chunk, on the
+    controller's model."""
     import json
 
     from .._core import TaskPriorityController
@@ -159,7 +161,49 @@ def _setup(context: dict, model):
             kw["transition_width"] = _threshold(options.transition_width)
     controller = TaskPriorityController(model, sc.tasks, **kw)
     info = [(t["role"], t["kind"], int(o.dim)) for t, o in zip(spec.tasks, sc.tasks)]
-    return sc, controller, options, info, spec.rank_task
+    return sc, controller, options, info, spec.rank_task, spec
+
+
+def _law_variant(spec, name: str):
+    """``(law, Variant)`` of a campaign's law name: a law set of the study, or one with an
+    actuated variant's suffix (``"gsta_actuated"``: through the study's allocator, where the
+    drawn thruster faults act). Raises ValueError for anything else."""
+    from ..studies.engine import VARIANTS, parse_run
+
+    try:
+        law, suffix = parse_run(spec, name)
+    except ValueError:
+        law, suffix = name, None
+    variant = VARIANTS.get(suffix) if suffix is not None else None
+    if variant is None or not (suffix == "" or (variant.actuated and variant.plant == "plant")):
+        raise ValueError(
+            f"laws: unknown law {name!r}; study {spec.name!r} has {', '.join(spec.laws)} "
+            "(or one of them with an actuated suffix such as '_actuated')"
+        )
+    return law, variant
+
+
+def _actuation(spec, variant, estimate, options, run: dict) -> dict:
+    """The loops' keywords for the actuators of an actuated run: a fresh allocator, the
+    variant's command stage, and the study's thruster faults with the run's drawn ones
+    (``run["faults"]``, family ``thruster_fault``). Empty for a run on ideal actuators
+    (the drawn faults then have no thrusters to act on)."""
+    if not variant.actuated:
+        return {}
+    from ..actuators import ThrusterFault
+    from ..studies.engine import actuation_of
+
+    allocator, kw = actuation_of(spec, variant, estimate)
+    kw["allocator"] = allocator
+    faults = [*options.faults, *(ThrusterFault(**f) for f in run.get("faults") or ())]
+    if faults:
+        kw.update(faults=faults, tell_allocator=options.tell_allocator)
+    return kw
+
+
+def _faults_plain(faults) -> list:
+    """A sample's :class:`~uvms_osc.ThrusterFault` objects as plain data (for a worker)."""
+    return [dataclasses.asdict(f) for f in faults]
 
 
 def _replace_run(spec, options):
@@ -245,16 +289,18 @@ def _keep_metadata(res, run: dict, context: dict) -> None:
     )
 
 
-def _python_row(run, plant, controller, sc, options, current, context, info, rank_task, why):
+def _python_row(run, plant, controller, sc, law, act, options, current, context, info, rank_task, why):
     """A run whose pieces are not all native, through :func:`uvms_osc.simulate` (the
-    Python loop, the same arithmetic): ``(row, result)``, or ``(error row, None)``."""
+    Python loop, the same arithmetic, with the study's run options: its control period and
+    recording) and the actuators ``act`` (:func:`_actuation`): ``(row, result)``, or
+    ``(error row, None)``."""
     from ..simulation import simulate
 
     try:
         res = simulate(
             plant,
             controller,
-            sc.laws(run["law"]),
+            sc.laws(law),
             sc.references,
             sc.xi0,
             sc.zeta0,
@@ -263,6 +309,9 @@ def _python_row(run, plant, controller, sc, options, current, context, info, ran
             integrator=options.integrator,
             tasks=sc.tasks,
             current=current,
+            control_dt=options.control_dt,
+            record=options.record,
+            **act,
         )
         k = int(res.t.size)
         row = {key: run[key] for key in ("scale", "case", "law", "seed")}
@@ -270,7 +319,12 @@ def _python_row(run, plant, controller, sc, options, current, context, info, ran
         errors = [np.asarray(rec.error) for rec in res.tasks]
         ranks = [np.asarray(rec.rank) for rec in res.tasks]
         row.update(_metrics(np.asarray(res.t), errors, ranks, np.asarray(res.tau), info, rank_task))
-        row["steps"] = k
+        # integration steps, as the native row counts them: every one of a finished run; of a
+        # stopped one, its recorded control updates times the control period (in steps)
+        every = 1
+        if options.control_dt is not None and options.record != "step":
+            every = int(round(options.control_dt / options.dt))
+        row["steps"] = int(round(options.t_final / options.dt)) if res.status == "ok" else k * every
         row.update(run["factors"])
         if run.get("keep"):
             _keep_metadata(res, run, context)
@@ -301,7 +355,7 @@ def run_chunk(context: dict, runs: list, threads: int | None = 1) -> tuple[list,
     kept: dict = {}
     try:
         estimate = Model.from_dict(context["controller_spec"])
-        sc, controller, options, info, rank_task = _setup(context, estimate)
+        sc, controller, options, info, rank_task, spec = _setup(context, estimate)
     except Exception as exc:  # noqa: BLE001 - every run of the chunk reports it
         return [_failed_row(run, _error_status(exc), metrics) for run in runs], {}
     sims: list = []
@@ -310,6 +364,8 @@ def run_chunk(context: dict, runs: list, threads: int | None = 1) -> tuple[list,
     for run in runs:
         try:
             plant = Model.from_dict(run["plant"])
+            law, variant = _law_variant(spec, run["law"])
+            act = _actuation(spec, variant, estimate, options, run)
             current = run.get("current")
             if current is None:
                 current = options.current
@@ -319,7 +375,7 @@ def run_chunk(context: dict, runs: list, threads: int | None = 1) -> tuple[list,
             sim = Simulator(
                 plant,
                 controller,
-                sc.laws(run["law"]),
+                sc.laws(law),
                 sc.references,
                 sc.xi0,
                 sc.zeta0,
@@ -327,11 +383,13 @@ def run_chunk(context: dict, runs: list, threads: int | None = 1) -> tuple[list,
                 options.dt,
                 options.integrator,
                 **kw,
+                **act,
             )
         except TypeError as exc:
             # a piece without a native spec (a user's law, reference or task): the Python loop
+            act = _actuation(spec, variant, estimate, options, run)  # a fresh allocator
             row, res = _python_row(
-                run, plant, controller, sc, options, current, context, info, rank_task, exc
+                run, plant, controller, sc, law, act, options, current, context, info, rank_task, exc
             )
             rows.append(row)
             if res is not None and run.get("keep"):
@@ -464,8 +522,7 @@ class Study:
             self.laws = (self.laws,)
         self.laws = tuple(self.laws)
         for law in self.laws:
-            if law not in spec.laws:
-                raise ValueError(f"laws: unknown law {law!r}; study {spec.name!r} has {', '.join(spec.laws)}")
+            _law_variant(spec, law)
         if self.families is None:
             self.families = default_families(self.controller_spec, spec)
         if isinstance(self.families, str):
@@ -480,11 +537,6 @@ class Study:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0.0):
                 raise ValueError(f"{name}: expected a positive finite number of seconds, got {v!r}")
             setattr(self, name, float(v))
-        if spec.run.control_dt is not None or spec.run.record != "control":
-            raise ValueError(
-                f"study {spec.name!r}: run.control_dt and run.record: campaigns run the native loop, "
-                "one control update per step"
-            )
         if not (self.scheduler in ("threads", "dask") or str(self.scheduler).startswith("tcp://")):
             raise ValueError(
                 f"scheduler: expected 'threads', 'dask' or 'tcp://HOST:PORT', got {self.scheduler!r}"
@@ -562,6 +614,7 @@ class Study:
                         "plant": plant.spec,
                         "current": plant.current,
                         "factors": plant.factors,
+                        "faults": _faults_plain(plant.faults),
                         "keep": bool(keep(scale, case, law)),
                     }
 
@@ -584,6 +637,7 @@ class Study:
             "plant": plant.spec,
             "current": plant.current,
             "factors": plant.factors,
+            "faults": _faults_plain(plant.faults),
             "keep": True,
         }
         rows, kept = run_chunk(self.context(), [run], 1)

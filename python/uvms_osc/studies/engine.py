@@ -44,6 +44,7 @@ __all__ = [
     "Variant",
     "VARIANTS",
     "register_variant",
+    "actuation_of",
 ]
 
 
@@ -231,6 +232,22 @@ def _loop(
     return res
 
 
+def actuation_of(spec: StudySpec, variant: Variant, estimate) -> tuple[Any, dict]:
+    """``(allocator, loop keywords)`` of an actuated run of ``variant``: a fresh
+    :class:`~uvms_osc.ThrusterAllocator` on the controller's model ``estimate`` with the
+    study's ``[allocation]`` settings and the variant's, and the variant's further loop
+    keywords (its command stage). Raises ValueError for a vehicle without thrusters."""
+    if int(getattr(estimate, "n_thrusters", 0)) == 0:
+        raise ValueError(f"study {spec.name!r}: the vehicle has no thrusters, so no actuated runs")
+    from .._core import ThrusterAllocator
+
+    kwargs: dict[str, Any] = {"regularization": spec.allocation["regularization"]}
+    if spec.allocation["weights"] is not None:
+        kwargs["weights"] = spec.allocation["weights"]
+    kwargs.update(variant.allocator)
+    return ThrusterAllocator(estimate, **kwargs), dict(variant.loop)
+
+
 def _mirrored(laws, references) -> bool:
     """True if the native loop can run every law and reference itself (``native_spec()``)."""
     for piece in (*laws, *references):
@@ -295,16 +312,7 @@ def run_case(
     allocator = None
     actuation: dict[str, Any] = {}
     if variant.actuated:
-        if int(getattr(est, "n_thrusters", 0)) == 0:
-            raise ValueError(f"study {spec.name!r}: the vehicle has no thrusters, so no actuated runs")
-        from .._core import ThrusterAllocator
-
-        kwargs: dict[str, Any] = {"regularization": spec.allocation["regularization"]}
-        if spec.allocation["weights"] is not None:
-            kwargs["weights"] = spec.allocation["weights"]
-        kwargs.update(variant.allocator)
-        allocator = ThrusterAllocator(est, **kwargs)
-        actuation = dict(variant.loop)
+        allocator, actuation = actuation_of(spec, variant, est)
         d_every = 0  # the disturbance decomposition assumes the plant gets tau
     t0 = time.perf_counter()
     res = _loop(pl, controller, sc, law, options, native, d_every, allocator, actuation)
