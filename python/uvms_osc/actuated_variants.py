@@ -112,9 +112,10 @@ def comparison_table(runs: dict) -> dict:
             continue
         row: dict = {}
         for role, entry in s.items():
-            if isinstance(entry, dict) and "position_m" in entry and "attitude_rad" in entry:
+            if isinstance(entry, dict) and "position_m" in entry:  # a pose or a position task
                 row[f"{role}_position_rms_m"] = entry["position_m"]["all"]["rms"]
-                row[f"{role}_attitude_rms_rad"] = entry["attitude_rad"]["all"]["rms"]
+                if "attitude_rad" in entry:
+                    row[f"{role}_attitude_rms_rad"] = entry["attitude_rad"]["all"]["rms"]
         osc = s.get("base_force_oscillation", {})
         row["base_force_oscillation_N"] = osc.get("amplitude_N")
         row["base_force_oscillation_hz"] = osc.get("frequency_hz")
@@ -127,16 +128,27 @@ def comparison_table(runs: dict) -> dict:
     return out
 
 
-def format_table(table: dict) -> str:
-    """The comparison table as text, one line a run (RMS errors, oscillation, saturation)."""
+def format_table(table: dict, time_constant_s=None) -> str:
+    """The comparison table as text, one line a run (RMS errors, oscillation, saturation),
+    then whether the limits held and the run's status when it did not finish (its numbers
+    then cover a diverging run). ``time_constant_s``: the thrusters' lag (the summary's
+    ``actuators.thruster_time_constant_s``); without one (None or 0) a last line says that
+    the lag-aware stage has nothing to invert, so each ``*_lag_aware`` run is its hold run."""
     if not table:
         return ""
-    keys = [k for k in next(iter(table.values())) if k.endswith(("_rms_m", "_rms_rad"))]
+    keys: list = []
+    for r in table.values():
+        keys += [k for k in r if k.endswith(("_rms_m", "_rms_rad")) and k not in keys]
     keys += ["base_force_oscillation_N", "saturation_fraction"]
     lines = [f"{'run':36s} " + " ".join(f"{k[:14]:>14s}" for k in keys) + " limits"]
     for name, r in table.items():
-        cells = [f"{r[k]:14.4f}" if isinstance(r.get(k), float) else f"{'-':>14s}" for k in keys]
-        lines.append(f"{name:36s} " + " ".join(cells) + (" ok" if r["limits_respected"] else " VIOLATED"))
+        cells = [f"{r[k]:14.4g}" if isinstance(r.get(k), float) else f"{'-':>14s}" for k in keys]
+        end = " ok" if r["limits_respected"] else " VIOLATED"
+        if r.get("status") not in (None, "ok"):
+            end += f"  [{r['status']}]"
+        lines.append(f"{name:36s} " + " ".join(cells) + end)
+    if not time_constant_s and any(name.endswith("_lag_aware") for name in table):
+        lines.append("(the thrusters have no lag: each *_lag_aware run is its hold run)")
     return "\n".join(lines)
 
 

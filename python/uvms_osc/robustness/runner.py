@@ -294,25 +294,10 @@ def _python_row(run, plant, controller, sc, law, act, options, current, context,
     Python loop, the same arithmetic, with the study's run options: its control period and
     recording) and the actuators ``act`` (:func:`_actuation`): ``(row, result)``, or
     ``(error row, None)``."""
-    from ..simulation import simulate
+    from ..studies.engine import _simulate
 
     try:
-        res = simulate(
-            plant,
-            controller,
-            sc.laws(law),
-            sc.references,
-            sc.xi0,
-            sc.zeta0,
-            options.t_final,
-            options.dt,
-            integrator=options.integrator,
-            tasks=sc.tasks,
-            current=current,
-            control_dt=options.control_dt,
-            record=options.record,
-            **act,
-        )
+        res = _simulate(plant, controller, sc, sc.laws(law), options, current=current, **act)
         k = int(res.t.size)
         row = {key: run[key] for key in ("scale", "case", "law", "seed")}
         row["status"] = res.status
@@ -349,7 +334,8 @@ def run_chunk(context: dict, runs: list, threads: int | None = 1) -> tuple[list,
     and the other runs of the chunk are unaffected; if what every run shares cannot be
     built (the controller's model, the scenario), every run of the chunk is such a row.
     """
-    from .._core import Model, Simulator
+    from .._core import Model
+    from ..studies.engine import _simulator
 
     metrics = context["metrics"]
     kept: dict = {}
@@ -370,21 +356,7 @@ def run_chunk(context: dict, runs: list, threads: int | None = 1) -> tuple[list,
             if current is None:
                 current = options.current
             kw = {} if current is None else {"current": current}
-            if options.control_dt is not None:  # the study's control period and recording
-                kw.update(control_dt=options.control_dt, record=options.record)
-            sim = Simulator(
-                plant,
-                controller,
-                sc.laws(law),
-                sc.references,
-                sc.xi0,
-                sc.zeta0,
-                options.t_final,
-                options.dt,
-                options.integrator,
-                **kw,
-                **act,
-            )
+            sim = _simulator(plant, controller, sc, sc.laws(law), options, **kw, **act)
         except TypeError as exc:
             # a piece without a native spec (a user's law, reference or task): the Python loop
             act = _actuation(spec, variant, estimate, options, run)  # a fresh allocator

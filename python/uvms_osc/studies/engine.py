@@ -157,8 +157,7 @@ def _loop(
     """One closed loop: natively (``uvms_osc.Simulator``) when the plant and the controller
     are Rust objects and ``native`` is not False, else through ``uvms_osc.simulate``.
     ``metadata["loop"]`` says which ran."""
-    from .._core import Model, Simulator, TaskPriorityController
-    from ..simulation import simulate
+    from .._core import Model, TaskPriorityController
 
     laws = sc.laws(law)
     rust = isinstance(plant, Model) and isinstance(controller, TaskPriorityController)
@@ -176,36 +175,8 @@ def _loop(
         extra.update(actuation or {})
     if options.current is not None:
         extra["current"] = options.current
-    if options.control_dt is not None or options.record != "control":
-        import inspect
-
-        if "options" not in inspect.signature(simulate).parameters:
-            raise ValueError(
-                "run.control_dt, run.record: this version's loops have no control period "
-                "(leave them unset: one control update per step)"
-            )
-        extra["options"] = options  # the loops' own control period (uvms_osc.RunOptions)
     if rust and native is not False:
-        try:
-            sim = Simulator(
-                plant,
-                controller,
-                laws,
-                sc.references,
-                sc.xi0,
-                sc.zeta0,
-                options.t_final,
-                options.dt,
-                options.integrator,
-                **extra,
-            )
-        except TypeError as e:
-            if "options" in extra and "options" in str(e):
-                raise ValueError(
-                    "run.control_dt, run.record: the native loop of this version has no control "
-                    "period (leave them unset, or run with native=False)"
-                ) from e
-            raise
+        sim = _simulator(plant, controller, sc, laws, options, **extra)
         sim.run()
         res = sim.result()
         if diagnostics_every:
@@ -214,20 +185,7 @@ def _loop(
             record_diagnostics(res, plant, controller, every=diagnostics_every, tasks=sc.tasks)
         res.metadata["loop"] = "uvms_osc.Simulator (native)"
     else:
-        res = simulate(
-            plant,
-            controller,
-            laws,
-            sc.references,
-            sc.xi0,
-            sc.zeta0,
-            options.t_final,
-            options.dt,
-            integrator=options.integrator,
-            tasks=sc.tasks,
-            diagnostics=diagnostics_every,
-            **extra,
-        )
+        res = _simulate(plant, controller, sc, laws, options, diagnostics=diagnostics_every, **extra)
         res.metadata["loop"] = "uvms_osc.simulate (Python)"
     return res
 
@@ -246,6 +204,54 @@ def actuation_of(spec: StudySpec, variant: Variant, estimate) -> tuple[Any, dict
         kwargs["weights"] = spec.allocation["weights"]
     kwargs.update(variant.allocator)
     return ThrusterAllocator(estimate, **kwargs), dict(variant.loop)
+
+
+def _period(options) -> dict:
+    """The loops' control-period keywords of the run options (none at their defaults)."""
+    if options.control_dt is None and options.record == "control":
+        return {}
+    return {"control_dt": options.control_dt, "record": options.record}
+
+
+def _simulator(plant, controller, sc, laws, options, **extra):
+    """The native loop of the scenario ``sc`` with ``laws``, not yet run: the run options'
+    horizon, step, integrator, control period and recording; ``extra``: the loop's other
+    keywords (current, allocator, faults, command stage)."""
+    from .._core import Simulator
+
+    return Simulator(
+        plant,
+        controller,
+        laws,
+        sc.references,
+        sc.xi0,
+        sc.zeta0,
+        options.t_final,
+        options.dt,
+        options.integrator,
+        **_period(options),
+        **extra,
+    )
+
+
+def _simulate(plant, controller, sc, laws, options, **extra):
+    """The same run through the Python loop (``uvms_osc.simulate``), run."""
+    from ..simulation import simulate
+
+    return simulate(
+        plant,
+        controller,
+        laws,
+        sc.references,
+        sc.xi0,
+        sc.zeta0,
+        options.t_final,
+        options.dt,
+        integrator=options.integrator,
+        tasks=sc.tasks,
+        **_period(options),
+        **extra,
+    )
 
 
 def _mirrored(laws, references) -> bool:
@@ -483,7 +489,8 @@ def run(
         if summary.get("actuated_comparison"):
             from ..actuated_variants import format_table
 
-            print(format_table(summary["actuated_comparison"]), flush=True)
+            lag = (summary.get("actuators") or {}).get("thruster_time_constant_s")
+            print(format_table(summary["actuated_comparison"], lag), flush=True)
     return summary
 
 
