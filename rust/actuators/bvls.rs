@@ -68,8 +68,10 @@ pub struct Bvls {
     /// column `j`; then `m - diagonal_from = n`), such as a regularization `sqrt(rho) I`: the
     /// QR skips its zeros. `m` (the default): every row is dense.
     pub diagonal_from: usize,
-    /// Start each solve from the previous one's active set (default true; [`Bvls::reset`]
-    /// forgets it). The result then depends on the last solve only through round-off.
+    /// Start each solve from the previous one's active set ([`Bvls::reset`] forgets it).
+    /// The result then depends on the last solve through round-off, and a closed loop
+    /// amplifies that: off by default, so that a saturated allocation is bitwise the cold
+    /// Lawson-Hanson one the committed study summaries hold.
     pub warm_start: bool,
     warm: bool,
     pub max_iterations: usize,
@@ -89,7 +91,7 @@ impl Bvls {
             excluded: vec![false; n],
             free: Vec::with_capacity(n),
             diagonal_from: m,
-            warm_start: true,
+            warm_start: false,
             warm: false,
             max_iterations: 30 * n.max(1),
         }
@@ -110,12 +112,8 @@ impl Bvls {
         assert!(a.nrows() == m && a.ncols() == n && b.len() == m, "bvls: shapes");
         assert!(lower.len() == n && upper.len() == n && x.len() == n, "bvls: bound lengths");
         let mut col_scale = 0.0f64;
-        for col in a.as_slice().chunks_exact(m) {
-            let mut s = 0.0;
-            for x in col {
-                s += x * x;
-            }
-            col_scale = col_scale.max(s.sqrt());
+        for j in 0..n {
+            col_scale = col_scale.max(a.column(j).norm());
         }
         let col_scale = col_scale.max(f64::MIN_POSITIVE);
         let mut iterations = 0;
@@ -342,22 +340,14 @@ impl Bvls {
                 }
             }
         }
-        let mut s = 0.0;
-        for v in r.iter() {
-            s += v * v;
-        }
-        s
+        self.r.norm_squared()
     }
 
     /// `r = b - A x`, `w = A^T r`.
     fn residual(&mut self, a: &DMatrix<f64>, b: &DVector<f64>, x: &[f64]) {
         self.cost(a, b, x);
-        for (w, col) in self.w.as_mut_slice().iter_mut().zip(a.as_slice().chunks_exact(self.m)) {
-            let mut s = 0.0;
-            for (c, r) in col.iter().zip(self.r.as_slice()) {
-                s += c * r;
-            }
-            *w = s;
+        for j in 0..self.n {
+            self.w[j] = a.column(j).dot(&self.r);
         }
     }
 
@@ -373,7 +363,10 @@ impl Bvls {
     fn solve_free(&mut self, a: &DMatrix<f64>, b: &DVector<f64>, x: &[f64], col_scale: f64) -> bool {
         let m = self.m;
         let nf = self.free.len();
-        let d = self.diagonal_from.min(m);
+        // The compact rows keep the diagonal rows' order only when `free` is increasing (the
+        // first solve; Lawson-Hanson frees in any order): otherwise every row is taken, so
+        // that each sum runs over the rows in their order.
+        let d = if self.free.windows(2).all(|w| w[0] < w[1]) { self.diagonal_from.min(m) } else { m };
         let diag = d < m;
         let p = if diag { d + nf } else { m };
         let (a, b) = (a.as_slice(), b.as_slice());

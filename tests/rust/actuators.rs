@@ -187,3 +187,57 @@ fn smooth_transition_equals_hard_outside_the_band_and_is_continuous_across_it() 
     eprintln!("largest tau step over the sweep: hard {max_h:.3e}, smooth {max_s:.3e}");
     assert!(max_h > 10.0 * max_s, "hard {max_h} vs smooth {max_s}");
 }
+
+/// The opt-in warm start and the diagonal-block QR against the plain cold solver, on a
+/// sequence of allocation-shaped problems `[A; s I]` whose right-hand side drifts (so that
+/// an active set persists from one solve to the next, and sometimes changes): the same cost
+/// to 1e-12 relative and the same point to 1e-9, and a persisting active set costs one QR.
+#[test]
+fn warm_start_and_diagonal_block_match_the_cold_solver() {
+    let mut rng = Rng::new(2024);
+    let (nv, na) = (6, 8);
+    let m = nv + na;
+    let s = 1e-3f64.sqrt();
+    let mut A = DMatrix::zeros(m, na);
+    for c in 0..na {
+        for r in 0..nv {
+            A[(r, c)] = rng.normal();
+        }
+        A[(nv + c, c)] = s;
+    }
+    let (lo, hi) = (vec![-1.0; na], vec![1.0; na]);
+    let mut cold = Bvls::new(m, na);
+    let mut warm = Bvls::new(m, na);
+    warm.warm_start = true;
+    warm.diagonal_from = nv;
+    let (mut xc, mut xw) = (vec![0.0; na], vec![0.0; na]);
+    let base = DVector::from_fn(m, |r, _| if r < nv { 6.0 * rng.normal() } else { 0.0 });
+    let mut one_qr = 0;
+    for step in 0..200 {
+        let mut b = base.clone();
+        for r in 0..nv {
+            b[r] *= 0.2 + (step as f64 * 0.05).sin().abs();
+        }
+        let ic = cold.solve(&A, &b, &lo, &hi, &mut xc);
+        let iw = warm.solve(&A, &b, &lo, &hi, &mut xw);
+        assert!(ic.converged && iw.converged, "step {step}");
+        assert!(
+            (ic.cost - iw.cost).abs() <= 1e-12 * ic.cost.max(1e-300),
+            "step {step}: {} vs {}",
+            ic.cost,
+            iw.cost
+        );
+        for j in 0..na {
+            assert!((xc[j] - xw[j]).abs() <= 1e-9, "step {step}: x[{j}] {} vs {}", xc[j], xw[j]);
+            assert_eq!(cold.at_bound(j), warm.at_bound(j), "step {step}: actuator {j}");
+        }
+        if iw.iterations == 1 && (0..na).any(|j| warm.at_bound(j)) {
+            one_qr += 1;
+        }
+    }
+    assert!(one_qr > 50, "a persisting saturated set took one QR only {one_qr} times");
+    warm.reset();
+    let info = warm.solve(&A, &base, &lo, &hi, &mut xw);
+    let cold_info = cold.solve(&A, &base, &lo, &hi, &mut xc);
+    assert_eq!(info.iterations, cold_info.iterations, "reset: the next solve starts cold");
+}
