@@ -324,7 +324,9 @@ def run_chunk(context: dict, runs: list, threads: int | None = 1) -> tuple[list,
     ``context`` (:meth:`Study.context`): ``study`` (the study as plain data,
     ``StudySpec.to_dict()``), ``controller_spec`` (schema dict), ``t_final``, ``dt``,
     ``metrics`` (the metric columns). ``runs``: dicts with ``scale, case, law, seed, plant``
-    (schema dict), ``current`` (None or a 3-vector), ``factors``, ``keep``. Plain data in,
+    (schema dict), ``current`` (None or a 3-vector), ``factors``, ``faults`` (the sample's
+    drawn thruster faults as dicts, for an actuated ``law`` such as ``gsta_actuated``),
+    ``keep``. Plain data in,
     plain data out: ``(rows, kept)`` with ``kept`` mapping ``(scale, case, law)`` to the
     full :class:`~uvms_osc.SimulationResult`, whose metadata carries its plant's and
     estimate's model dicts and the study.
