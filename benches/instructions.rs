@@ -157,7 +157,7 @@ fn main() {
             run_kernel(n, &mut || {
                 black_box(sim.step());
             });
-            assert!(sim.status.is_none(), "{:?}", sim.status);
+            assert!(sim.data.status.is_none(), "{:?}", sim.data.status);
         }
         // The problems of benches/eelume.rs: a tau within the limits, the same times 4, and
         // that one prioritized over the study controller's tasks (warm from the last call).
