@@ -44,6 +44,7 @@ __all__ = [
     "Variant",
     "VARIANTS",
     "register_variant",
+    "actuation_of",
 ]
 
 
@@ -156,8 +157,7 @@ def _loop(
     """One closed loop: natively (``uvms_osc.Simulator``) when the plant and the controller
     are Rust objects and ``native`` is not False, else through ``uvms_osc.simulate``.
     ``metadata["loop"]`` says which ran."""
-    from .._core import Model, Simulator, TaskPriorityController
-    from ..simulation import simulate
+    from .._core import Model, TaskPriorityController
 
     laws = sc.laws(law)
     rust = isinstance(plant, Model) and isinstance(controller, TaskPriorityController)
@@ -175,36 +175,8 @@ def _loop(
         extra.update(actuation or {})
     if options.current is not None:
         extra["current"] = options.current
-    if options.control_dt is not None or options.record != "control":
-        import inspect
-
-        if "options" not in inspect.signature(simulate).parameters:
-            raise ValueError(
-                "run.control_dt, run.record: this version's loops have no control period "
-                "(leave them unset: one control update per step)"
-            )
-        extra["options"] = options  # the loops' own control period (uvms_osc.RunOptions)
     if rust and native is not False:
-        try:
-            sim = Simulator(
-                plant,
-                controller,
-                laws,
-                sc.references,
-                sc.xi0,
-                sc.zeta0,
-                options.t_final,
-                options.dt,
-                options.integrator,
-                **extra,
-            )
-        except TypeError as e:
-            if "options" in extra and "options" in str(e):
-                raise ValueError(
-                    "run.control_dt, run.record: the native loop of this version has no control "
-                    "period (leave them unset, or run with native=False)"
-                ) from e
-            raise
+        sim = _simulator(plant, controller, sc, laws, options, **extra)
         sim.run()
         res = sim.result()
         if diagnostics_every:
@@ -213,22 +185,73 @@ def _loop(
             record_diagnostics(res, plant, controller, every=diagnostics_every, tasks=sc.tasks)
         res.metadata["loop"] = "uvms_osc.Simulator (native)"
     else:
-        res = simulate(
-            plant,
-            controller,
-            laws,
-            sc.references,
-            sc.xi0,
-            sc.zeta0,
-            options.t_final,
-            options.dt,
-            integrator=options.integrator,
-            tasks=sc.tasks,
-            diagnostics=diagnostics_every,
-            **extra,
-        )
+        res = _simulate(plant, controller, sc, laws, options, diagnostics=diagnostics_every, **extra)
         res.metadata["loop"] = "uvms_osc.simulate (Python)"
     return res
+
+
+def actuation_of(spec: StudySpec, variant: Variant, estimate) -> tuple[Any, dict]:
+    """``(allocator, loop keywords)`` of an actuated run of ``variant``: a fresh
+    :class:`~uvms_osc.ThrusterAllocator` on the controller's model ``estimate`` with the
+    study's ``[allocation]`` settings and the variant's, and the variant's further loop
+    keywords (its command stage). Raises ValueError for a vehicle without thrusters."""
+    if int(getattr(estimate, "n_thrusters", 0)) == 0:
+        raise ValueError(f"study {spec.name!r}: the vehicle has no thrusters, so no actuated runs")
+    from .._core import ThrusterAllocator
+
+    kwargs: dict[str, Any] = {"regularization": spec.allocation["regularization"]}
+    if spec.allocation["weights"] is not None:
+        kwargs["weights"] = spec.allocation["weights"]
+    kwargs.update(variant.allocator)
+    return ThrusterAllocator(estimate, **kwargs), dict(variant.loop)
+
+
+def _period(options) -> dict:
+    """The loops' control-period keywords of the run options (none at their defaults)."""
+    if options.control_dt is None and options.record == "control":
+        return {}
+    return {"control_dt": options.control_dt, "record": options.record}
+
+
+def _simulator(plant, controller, sc, laws, options, **extra):
+    """The native loop of the scenario ``sc`` with ``laws``, not yet run: the run options'
+    horizon, step, integrator, control period and recording; ``extra``: the loop's other
+    keywords (current, allocator, faults, command stage)."""
+    from .._core import Simulator
+
+    return Simulator(
+        plant,
+        controller,
+        laws,
+        sc.references,
+        sc.xi0,
+        sc.zeta0,
+        options.t_final,
+        options.dt,
+        options.integrator,
+        **_period(options),
+        **extra,
+    )
+
+
+def _simulate(plant, controller, sc, laws, options, **extra):
+    """The same run through the Python loop (``uvms_osc.simulate``), run."""
+    from ..simulation import simulate
+
+    return simulate(
+        plant,
+        controller,
+        laws,
+        sc.references,
+        sc.xi0,
+        sc.zeta0,
+        options.t_final,
+        options.dt,
+        integrator=options.integrator,
+        tasks=sc.tasks,
+        **_period(options),
+        **extra,
+    )
 
 
 def _mirrored(laws, references) -> bool:
@@ -295,16 +318,7 @@ def run_case(
     allocator = None
     actuation: dict[str, Any] = {}
     if variant.actuated:
-        if int(getattr(est, "n_thrusters", 0)) == 0:
-            raise ValueError(f"study {spec.name!r}: the vehicle has no thrusters, so no actuated runs")
-        from .._core import ThrusterAllocator
-
-        kwargs: dict[str, Any] = {"regularization": spec.allocation["regularization"]}
-        if spec.allocation["weights"] is not None:
-            kwargs["weights"] = spec.allocation["weights"]
-        kwargs.update(variant.allocator)
-        allocator = ThrusterAllocator(est, **kwargs)
-        actuation = dict(variant.loop)
+        allocator, actuation = actuation_of(spec, variant, est)
         d_every = 0  # the disturbance decomposition assumes the plant gets tau
     t0 = time.perf_counter()
     res = _loop(pl, controller, sc, law, options, native, d_every, allocator, actuation)
@@ -475,7 +489,8 @@ def run(
         if summary.get("actuated_comparison"):
             from ..actuated_variants import format_table
 
-            print(format_table(summary["actuated_comparison"]), flush=True)
+            lag = (summary.get("actuators") or {}).get("thruster_time_constant_s")
+            print(format_table(summary["actuated_comparison"], lag), flush=True)
     return summary
 
 
