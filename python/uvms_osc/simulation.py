@@ -284,12 +284,14 @@ class _Layout:
         # A GSTA object shared by several tasks shares one state among them: kept on the
         # methods path, which does exactly that (a shared PD is stateless and stacks fine).
         shared = {id(law) for law in laws if sum(other is law for other in laws) > 1}
-        self.gsta = [
-            i
-            for i in range(r)
-            if isinstance(laws[i], GSTA) and mirrored(laws[i], GSTA) and id(laws[i]) not in shared
-        ]
-        self.pd = [i for i in range(r) if isinstance(laws[i], PD) and mirrored(laws[i], PD)]
+
+        # Stacked only when the law says it is the built-in one: mirrored and a native_spec
+        # that is not None (a subclass opting out with ``return None`` keeps its own methods).
+        def builtin_law(law, cls):
+            return isinstance(law, cls) and mirrored(law, cls) and law.native_spec() is not None
+
+        self.gsta = [i for i in range(r) if builtin_law(laws[i], GSTA) and id(laws[i]) not in shared]
+        self.pd = [i for i in range(r) if builtin_law(laws[i], PD)]
         builtin = set(self.gsta) | set(self.pd)
         self.other = [i for i in range(r) if i not in builtin]
         order = self.gsta + self.pd + self.other

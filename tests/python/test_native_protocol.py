@@ -216,6 +216,38 @@ def test_subclasses_are_mirrored_only_when_they_opt_in(setup):
         native(setup, references=[slow, sc.references[1], sc.references[2]])
 
 
+class OptOutGSTA(GSTA):
+    """Defines ``native_spec`` only to return None: a user law with GSTA's state, not GSTA."""
+
+    def native_spec(self):
+        return None
+
+    def command(self, t, error, error_rate, x_ddot_d):
+        return -2.0 * error - 3.0 * error_rate
+
+    def advance(self, dt, controllable_basis=None, weights=None):
+        pass
+
+
+def test_a_subclass_that_opts_out_runs_its_own_methods_in_simulate(setup):
+    """A GSTA subclass whose native_spec is None is not stacked as the built-in GSTA by the
+    Python loop: its own command runs (it was once silently replaced by GSTA's law)."""
+    est, plant, sc, ctrl = setup
+    laws = sc.laws("gsta")
+
+    def run(law):
+        laws3 = [law, laws[1], laws[2]]
+        return simulate(
+            plant, ctrl, laws3, sc.references, sc.xi0, sc.zeta0, 0.5, sc.dt, tasks=sc.tasks
+        ).tasks[0]
+
+    g = laws[0]
+    own = run(OptOutGSTA(A=g.A, B=g.B, L=g.L, Omega=g.Omega, eps=g.eps))
+    # the law's own command, a = -2 e - 3 e_dot, at every recorded step; not GSTA's
+    np.testing.assert_allclose(own.acceleration, -2.0 * own.error - 3.0 * own.error_rate, rtol=0, atol=1e-12)
+    assert not np.allclose(own.acceleration, run(g).acceleration)
+
+
 def test_task_specs_in_dict_form(setup):
     """Tasks follow the same protocol; the dict form and the built-in tasks' tuple form give
     the same controller."""
