@@ -224,6 +224,8 @@ class RunOptions:
             have = getattr(controller, attr, None)
             if want is None or have is None:
                 continue
+            if name == "transition_width" and getattr(controller, "rank_transition", "hard") == "hard":
+                continue  # a hard transition has no width: nothing to disagree with
             want_arr = np.broadcast_to(np.asarray(want, dtype=float), np.shape(have))
             if not np.array_equal(want_arr, np.asarray(have, dtype=float)):
                 raise ValueError(

@@ -95,3 +95,8 @@ def test_controller_settings_build_and_check_a_controller():
         o.replace(rank_transition="hard").check_controller(ctrl)
     with pytest.raises(ValueError, match="rank_threshold"):
         o.replace(rank_threshold=1e-6).check_controller(ctrl)
+    with pytest.raises(ValueError, match="transition_width"):
+        o.replace(transition_width=0.5).check_controller(ctrl)
+    hard = uvms_osc.TaskPriorityController(eelume.model(eelume.NOMINAL), tasks, rank_threshold=5e-3)
+    # a hard transition has no width, so a width set in the options cannot disagree with it
+    RunOptions(dt=0.01, t_final=1.0, rank_threshold=5e-3, transition_width=0.5).check_controller(hard)
