@@ -801,7 +801,8 @@ impl SimData {
         let nv = m.plant.nv;
         ad.lag.update(&ad.command);
         if m.share_kinematics && control {
-            actuation_matrix(&m.plant, &self.edata, &mut ad.A_plant);
+            // the same thrusters on the same kinematics: the allocation's A(xi) is the plant's
+            ad.A_plant.copy_from(&ad.ad.A);
         } else {
             forward_kinematics(&m.plant, &mut self.pdata, &self.xi);
             actuation_matrix(&m.plant, &self.pdata, &mut ad.A_plant);
