@@ -155,3 +155,31 @@ def test_plain_notes_survive_toml_json_and_the_dict_form(tmp_path):
     assert StudySpec.from_dict(spec.to_dict(), check=False).summary == spec.summary
     as_tuple = studies.load("eelume", {"summary": {"notes": {"pair": (1, 2.0)}}})
     assert as_tuple.summary["notes"]["pair"] == [1, 2.0]
+
+
+def test_a_note_cannot_replace_what_the_engine_writes():
+    """``summary.notes`` is merged into summary.json: every key the engine itself writes there
+    (short runs of the Eelume study, ideal and actuated, read back) is refused as a note, by
+    path, except the ``*_definition`` prose a study may reword; a new key is accepted."""
+    short = ["run.t_final=0.2"]
+    ideal = studies.run(studies.load("eelume", short), runs=["pd"], figures=False, verbose=False)
+    act = studies.run(
+        studies.load("eelume", short), runs=["pd"], actuators=True, figures=False, verbose=False
+    )
+    shipped = studies.load("eelume").summary  # the study's own notes are in the summary too
+    written = {
+        "notes": set(ideal) | set(act) - set(shipped["notes"]),
+        "actuator_notes": set(act["actuators"]) - set(shipped["actuator_notes"]),
+    }
+    assert "runs" in written["notes"] and "pd" in written["notes"]
+    for table, keys in written.items():
+        for key in sorted(keys):
+            note = {"summary": {table: {key: "x"}}}
+            if key.endswith("_definition"):
+                assert studies.load("eelume", note).summary[table][key] == "x"
+                continue
+            with pytest.raises(ValueError, match=re.escape(f"summary.{table}.{key}: would replace")):
+                studies.load("eelume", note)
+    assert (
+        studies.load("eelume", {"summary": {"notes": {"operator": "x"}}}).summary["notes"]["operator"] == "x"
+    )

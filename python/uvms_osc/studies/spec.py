@@ -80,6 +80,21 @@ _TASK_KEYS = ("role", "kind", "dim")
 _MODEL_KEYS = ("model", "urdf", "hydrodynamics", "base_link")
 
 
+# The keys the engine writes into summary.json (engine._summary, _actuator_settings) that carry
+# data, not prose: a note of the same name would silently replace them.
+_ENGINE_SUMMARY_KEYS = {
+    "notes": frozenset(
+        "description study study_file t_final dt integrator control_dt backend rank_threshold "
+        "tasks rank_task windows package_version git_commit runs actuators actuated_comparison "
+        "figures animations rank_transition transition_widths transition_comparison".split()
+    ),
+    "actuator_notes": frozenset(
+        "allocation regularization weights thrust_limit_N thruster_time_constant_s "
+        "joint_effort_Nm faults tell_allocator".split()
+    ),
+}
+
+
 def shipped(name: str) -> str:
     """The path of a shipped study file by name (``eelume``, ``bluerov2-alpha``)."""
     key = name.replace("-", "_")
@@ -600,6 +615,13 @@ def _validate(data: dict, base_dir: str | None, source: str | None) -> StudySpec
     summary = _fill(data.get("summary", {}), DEFAULTS["summary"], "summary")
     for k in ("notes", "actuator_notes"):
         summary[k] = _plain_value(_table(summary[k], f"summary.{k}"), f"summary.{k}")
+        own = _ENGINE_SUMMARY_KEYS[k] | (set(laws) if k == "notes" else set())  # + runs by law
+        for name in summary[k]:
+            if name in own:
+                raise ValueError(
+                    f"{key_path(f'summary.{k}', name)}: would replace the summary's own {name!r} (a note "
+                    "may add keys, or reword a '*_definition')"
+                )
 
     outputs = _fill(data.get("outputs", {}), DEFAULTS["outputs"], "outputs")
     d = outputs["diagnostics_every"]
