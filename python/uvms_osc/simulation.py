@@ -395,8 +395,9 @@ def simulate(
     t_final, dt : float
         The simulated time and the integration step, s (:class:`uvms_osc.RunOptions`).
     integrator : str
-        ``"euler"`` (the paper), ``"rk4"``, ``"euler_exp"`` or ``"implicit"`` (linearly
-        implicit in the damping, for stiff hydrodynamics; docs/design.md).
+        ``"euler"`` (the paper), ``"rk4"``, ``"euler_exp"``, ``"implicit"`` (linearly
+        implicit in the damping, for stiff hydrodynamics; docs/design.md) or
+        ``"rosenbrock2"`` (its second-order two-stage form).
     tasks : sequence of tasks, optional
         The task objects (default ``controller.tasks``), used for errors and logs.
     diagnostics : int
