@@ -70,6 +70,10 @@ ERRORS = [
     ({"animation": {"fps": 0}}, "animation.fps", "integer >= 1"),
     ({"outputs": {"diagnostics_every": -1}}, "outputs.diagnostics_every", "integer >= 0"),
     ({"allocation": {"regularization": -1.0}}, "allocation.regularization", ">= 0"),
+    # a NaN passed every unbounded number (the i19 fuzz report: metrics.oscillation_end)
+    ({"metrics": {"oscillation_end": float("nan")}}, "metrics.oscillation_end", "got nan"),
+    ({"allocation": {"weights": [1.0, float("nan")]}}, "allocation.weights[1]", "got nan"),
+    ({"initial_state": {"position": [0.0, float("nan"), 0.0]}}, "initial_state.position[1]", "got nan"),
     ({"summary": {"notes": 3}}, "summary.notes", "expected a table"),
     # summary notes are copied into summary.json: only what TOML and JSON both hold
     ({"summary": {"notes": {"when": object()}}}, "summary.notes.when", "got object"),

@@ -206,6 +206,8 @@ def _fill(value: Any, defaults: dict, path: str) -> dict:
 def _number(value: Any, path: str, minimum: float | None = None) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise TypeError(f"{path}: expected a number, got {value!r}")
+    if math.isnan(value):
+        raise ValueError(f"{path}: expected a number, got nan")
     if minimum is not None and not value >= minimum:
         raise ValueError(f"{path}: expected a number >= {minimum}, got {value!r}")
     return float(value)
