@@ -229,15 +229,33 @@ def simulator(law_specs, reference_specs, task_specs, kwargs: dict, runs: list):
     return steps
 
 
-def run_batch(n_sims: int, threads):
+def run_batch(plan, threads, container="list"):
+    """``run_batch`` on simulators built by ``plan``: an int n (n fresh ones), or a list whose
+    entries say what goes in each place: ``"fresh"``, ``"dup"`` (the previous entry again),
+    ``"stepped"`` (a few steps in), ``"done"`` (run to its end), or a non-Simulator value;
+    the sequence passed as a list, a tuple or an iterator (``container``)."""
     _, plant, sc = study()
-    sims = []
-    for _ in range(n_sims):
+
+    def fresh():
         ctrl = _core.TaskPriorityController(study()[0], sc.tasks, sc.rank_threshold)
-        sims.append(
-            _core.Simulator(plant, ctrl, sc.laws("gsta"), sc.references, sc.xi0, sc.zeta0, 0.03, sc.dt)
-        )
-    out = _core.run_batch(sims, threads)
+        return _core.Simulator(plant, ctrl, sc.laws("gsta"), sc.references, sc.xi0, sc.zeta0, 0.03, sc.dt)
+
+    sims: list = []
+    for entry in ["fresh"] * plan if isinstance(plan, int) else plan:
+        if entry == "fresh":
+            sims.append(fresh())
+        elif entry == "dup":
+            sims.append(sims[-1] if sims else fresh())
+        elif entry in ("stepped", "done"):
+            sim = fresh()
+            sim.run(2) if entry == "stepped" else sim.run()
+            sims.append(sim)
+        else:
+            sims.append(entry)
+    seq = {"list": sims, "tuple": tuple(sims), "iter": iter(sims)}[container]
+    out = _core.run_batch(seq, threads)
+    assert len(out["status"]) == len(sims), (len(out["status"]), len(sims))
+    assert all(s == "ok" for s in out["status"]), out["status"]
     return sorted(out)
 
 

@@ -329,12 +329,24 @@ def test_fuzz_simulator(worker, call):
     assert kind == "ok" or changed, f"failed on valid arguments: {out}"
 
 
+#: What a place of run_batch's sequence may hold (fuzz_cases.run_batch): simulators in any
+#: state, the previous one again, and values that are not simulators at all.
+BATCH_ENTRIES = ["fresh", "fresh", "dup", "stepped", "done", None, 3, 1.5, "sim", [], {}]
+
+
 @given(
-    n=st.integers(0, 3),
+    plan=st.one_of(st.integers(0, 3), st.lists(st.sampled_from(BATCH_ENTRIES), max_size=4)),
     threads=st.one_of(st.none(), st.integers(-2, 4), st.sampled_from([2**70, True, 1.5, "2"])),
+    container=st.sampled_from(["list", "list", "tuple", "iter"]),
 )
-def test_fuzz_run_batch(worker, n, threads):
-    out = worker.call("run_batch", n, threads)
-    bad = n == 0 or not (threads is None or (type(threads) is int and threads >= 1))
+def test_fuzz_run_batch(worker, plan, threads, container):
+    out = worker.call("run_batch", plan, threads, container)
+    entries = ["fresh"] * plan if isinstance(plan, int) else plan
+    sims_ok = (
+        container != "iter"
+        and len(entries) > 0
+        and all(e in ("fresh", "stepped", "done") or (e == "dup" and k == 0) for k, e in enumerate(entries))
+    )
+    bad = not sims_ok or not (threads is None or (type(threads) is int and threads >= 1))
     kind = assert_clean(out, where=names_any("threads", "simulators"), what="run_batch")
     assert kind == "ok" or bad, out
