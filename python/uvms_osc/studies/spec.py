@@ -618,10 +618,10 @@ def _validate(data: dict, base_dir: str | None, source: str | None) -> StudySpec
     for k in ("notes", "actuator_notes"):
         summary[k] = _plain_value(_table(summary[k], f"summary.{k}"), f"summary.{k}")
         own = _ENGINE_SUMMARY_KEYS[k] | (set(laws) if k == "notes" else set())  # + runs by law
-        for name in summary[k]:
-            if name in own:
+        for note in summary[k]:
+            if note in own:
                 raise ValueError(
-                    f"{key_path(f'summary.{k}', name)}: would replace the summary's own {name!r} (a note "
+                    f"{key_path(f'summary.{k}', note)}: would replace the summary's own {note!r} (a note "
                     "may add keys, or reword a '*_definition')"
                 )
 
